@@ -1,0 +1,36 @@
+# The two commands of the README: `make demo` and `make test`.
+# Both build .venv on a fresh machine (only Python 3.11 and make needed).
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint bench clean browser
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --upgrade --quiet pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+# Debian's Chromium for the labelling-tool browser test; best effort (the test skips
+# with a reason when it is missing, and CI turns that skip into a failure).
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+	      || echo "warning: could not install chromium; browser tests will skip"; \
+	  else echo "note: chromium not installed; browser tests will skip"; fi; }
+
+test: $(STAMP) browser
+	$(PY) -m ruff check src tests benchmarks
+	$(PY) -m pytest
+
+demo: $(STAMP)
+	$(PY) -m bvs.demo
+
+lint: $(STAMP)
+	$(PY) -m ruff check src tests benchmarks
+
+clean:
+	rm -rf $(VENV) build *.egg-info src/*.egg-info

@@ -1,0 +1,1 @@
+"""The ``bvs`` command line."""

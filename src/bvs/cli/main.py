@@ -1,0 +1,57 @@
+"""``bvs`` entry point. Each subcommand lives in ``bvs.cli.cmd_<name>`` and defines
+``register(subparsers)``, which adds its parser and sets ``func`` to a callable
+``func(args) -> int``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+from ..errors import BVSError
+
+# Subcommand modules, in the order of ``bvs --help``.
+COMMANDS = ("run", "config", "modules", "new_module", "stereo", "eval", "dataset", "sim",
+            "label")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="bvs", description="BVS: modular vision framework and accessible-section detection")
+    parser.add_argument("--version", action="version", version="bvs 0.1.0")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        modname = f"bvs.cli.cmd_{name}"
+        try:
+            mod = importlib.import_module(modname)
+        except ModuleNotFoundError as exc:
+            if exc.name == modname:  # not built yet; any other missing import is a real error
+                continue
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    if not logging.getLogger().handlers:
+        logging.basicConfig(level=logging.INFO, format="[%(levelname).1s|%(name)s] %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except BVSError as exc:
+        print(f"bvs {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"bvs {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
