@@ -69,6 +69,7 @@ class Module:
         self.config = config
         self.info = info
         self.log = logging.getLogger(f"bvs.{self.id}")
+        self.last_message = ""
         self._ports: dict[str, InputPort | OutputPort] = {}
         self.inputs: dict[str, InputPort] = {}
         self.outputs: dict[str, OutputPort] = {}
@@ -189,6 +190,14 @@ class Module:
 
     def teardown(self) -> None:
         """Release resources (close files, finalise writers). Always called once."""
+
+    def fail(self, message: str) -> Status:
+        """Return value for a failed round: ``return self.fail("no pattern found")``.
+
+        The control logs ``message`` with the module id and counts the failure.
+        """
+        self.last_message = message
+        return Status.FAIL
 
     def on_hotswap(self) -> None:
         """Called after the instance has been rebound to freshly loaded code."""

@@ -1,0 +1,37 @@
+"""Options shared by the subcommands that read a system config."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..config import Config
+from ..errors import ConfigError
+
+
+def add_config_arguments(p: argparse.ArgumentParser, required: bool = True) -> None:
+    p.add_argument("conf", nargs="?" if not required else None, metavar="CONF",
+                   help="config file (thesis figure 3.2 syntax)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.OPTION=VALUE",
+                   help="override an option (repeatable; lists as a,b,c)")
+    p.add_argument("--bvs.config", dest="bvs_config", metavar="FILE",
+                   help="config file (the original BVS spelling)")
+    p.add_argument("--bvs.options", dest="bvs_options", action="append", default=[],
+                   metavar="SEC.OPT=VAL:SEC.OPT2=A,B",
+                   help="colon-separated overrides (the original BVS spelling)")
+
+
+def _split_bvs_options(text: str) -> list[str]:
+    # Colons separate assignments; a colon inside a value would split it, as in the original.
+    return [a for a in text.split(":") if a.strip()]
+
+
+def load_config(args: argparse.Namespace) -> Config:
+    path = args.conf or args.bvs_config
+    if not path:
+        raise ConfigError("no config file given (CONF or --bvs.config=FILE)")
+    cfg = Config.from_file(path)
+    for text in args.bvs_options:
+        cfg.apply_overrides(_split_bvs_options(text), "--bvs.options")
+    cfg.apply_overrides(args.overrides, "--set")
+    return cfg

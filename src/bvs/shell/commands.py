@@ -1,0 +1,164 @@
+"""Shell commands: one line in, text out. The line editor is in :mod:`.repl`."""
+
+from __future__ import annotations
+
+import shlex
+from collections.abc import Callable
+
+from ..errors import BVSError
+from ..framework import BVS
+from ..log import set_level
+
+HELP = """\
+commands:
+  run | r | continue | c      run rounds continuously (in the background)
+  step | s | <empty line> [N] run one round (or N rounds)
+  pause | p                   pause after the current round
+  hotswap | hs ID             reload the source of module ID, keep its state
+  load SPEC                   load a module, e.g. load +x(Multiply).inValue(counter.out)
+  unload ID                   unload a module
+  set SECTION.OPTION=VALUE    change an option (applied between rounds)
+  stats                       module and pool timings and counters
+  modules                     ids, libraries, pools and connections
+  log LOGGER LEVEL            set a logger's level (0 error .. 3 debug, 4+ user)
+  help | h                    this text
+  quit | q                    stop and tear down (EOF also quits)"""
+
+
+class Shell:
+    """Interpret shell command lines against a :class:`BVS` system.
+
+    ``execute(line)`` returns the text to print and never raises for user
+    mistakes; ``done`` turns true after ``quit``.
+    """
+
+    def __init__(self, system: BVS) -> None:
+        self.system = system
+        self.done = False
+        self._table: dict[str, Callable[[list[str]], str]] = {}
+        for names, fn in (
+            (("run", "r", "continue", "c"), self.cmd_run),
+            (("step", "s"), self.cmd_step),
+            (("pause", "p"), self.cmd_pause),
+            (("hotswap", "hs"), self.cmd_hotswap),
+            (("load",), self.cmd_load),
+            (("unload",), self.cmd_unload),
+            (("set",), self.cmd_set),
+            (("stats",), self.cmd_stats),
+            (("modules",), self.cmd_modules),
+            (("log",), self.cmd_log),
+            (("help", "h", "?"), lambda a: HELP),
+            (("quit", "q", "exit"), self.cmd_quit),
+        ):
+            for n in names:
+                self._table[n] = fn
+
+    @property
+    def command_names(self) -> list[str]:
+        return sorted(self._table)
+
+    def execute(self, line: str) -> str:
+        try:
+            words = shlex.split(line)
+        except ValueError as exc:
+            return f"error: {exc}"
+        if not words:
+            words = ["step"]
+        fn = self._table.get(words[0].lower())
+        if fn is None:
+            return f"unknown command {words[0]!r}; type 'help' for the list of commands"
+        try:
+            return fn(words[1:])
+        except BVSError as exc:
+            return f"error: {exc}"
+        except Exception as exc:  # a shell never dies of a command
+            return f"error: {type(exc).__name__}: {exc}"
+
+    # -- commands -------------------------------------------------------------
+
+    def _stopped_note(self) -> str:
+        return "the system has stopped (SHUTDOWN); quit to tear down" if \
+            self.system.stopped else ""
+
+    def cmd_run(self, args: list[str]) -> str:
+        if self.system.stopped:
+            return self._stopped_note()
+        if self.system.running:
+            return "already running"
+        self.system.run(block=False)
+        return "running (pause with 'p')"
+
+    def cmd_step(self, args: list[str]) -> str:
+        n = int(args[0]) if args else 1
+        if self.system.running:
+            return "running; pause first"
+        if self.system.stopped:
+            return self._stopped_note()
+        done = self.system.step(n)
+        return f"round {self.system.info.round} ({done} run)"
+
+    def cmd_pause(self, args: list[str]) -> str:
+        if not self.system.running:
+            return f"paused at round {self.system.info.round}"
+        self.system.pause()
+        return f"paused at round {self.system.info.round}"
+
+    def cmd_hotswap(self, args: list[str]) -> str:
+        if len(args) != 1:
+            return "usage: hotswap ID"
+        ok = self.system.hotswap(args[0])
+        return f"hot swapped {args[0]}" if ok else f"hotswap of {args[0]} failed; old code kept"
+
+    def cmd_load(self, args: list[str]) -> str:
+        if not args:
+            return "usage: load SPEC"
+        inst = self.system.load_module("".join(args))
+        return f"loaded {inst.id}"
+
+    def cmd_unload(self, args: list[str]) -> str:
+        if len(args) != 1:
+            return "usage: unload ID"
+        self.system.unload_module(args[0])
+        return f"unloaded {args[0]}"
+
+    def cmd_set(self, args: list[str]) -> str:
+        if not args:
+            return "usage: set SECTION.OPTION=VALUE"
+        changed = self.system.set_option(" ".join(args))
+        return f"set for {', '.join(changed)}" if changed else "stored in the config (no module)"
+
+    def cmd_stats(self, args: list[str]) -> str:
+        info = self.system.info
+        lines = [f"round {info.round}   last round {info.last_round_ms:.3f} ms   "
+                 f"fps {info.fps:.1f}",
+                 f"{'module':<16}{'pool':<12}{'last ms':>10}{'mean ms':>10}{'rounds':>8}"
+                 f"{'noinput':>9}{'fail':>6}{'exc':>5}"]
+        for mid, s in info.modules.items():
+            if mid not in self.system.modules:
+                continue
+            mean = s.total_ms / s.rounds if s.rounds else 0.0
+            lines.append(f"{mid:<16}{str(s.pool):<12}{s.last_ms:>10.3f}{mean:>10.3f}"
+                         f"{s.rounds:>8}{s.noinput:>9}{s.fail:>6}{s.exceptions:>5}")
+        lines.append("pools: " + ", ".join(f"{k} {v:.3f} ms" for k, v in info.pools.items()))
+        return "\n".join(lines)
+
+    def cmd_modules(self, args: list[str]) -> str:
+        rows = self.system.describe()
+        if not rows:
+            return "no modules loaded"
+        lines = []
+        for r in rows:
+            conns = ", ".join(f"{k}<-{v}" for k, v in r["inputs"].items()) or "-"
+            lines.append(f"{r['id']:<14} {r['library']:<16} pool={r['pool']:<10} "
+                         f"inputs: {conns}")
+        return "\n".join(lines)
+
+    def cmd_log(self, args: list[str]) -> str:
+        if len(args) != 2 or not args[1].lstrip("-").isdigit():
+            return "usage: log LOGGER LEVEL (LEVEL 0 error, 1 warning, 2 info, 3 debug, 4+ user)"
+        set_level(args[0], int(args[1]))
+        return f"logger {args[0]} at level {args[1]}"
+
+    def cmd_quit(self, args: list[str]) -> str:
+        self.done = True
+        return "bye"
