@@ -1,0 +1,16 @@
+"""Frame sources and sinks on OpenCV: functional core of the CaptureCV module (thesis 3.4.1).
+
+Sources (``open`` / ``read() -> FrameSet | None`` / ``close``): :class:`ImageSequenceSource`,
+:class:`VideoSource`, :class:`CameraSource`. Sinks (``open`` / ``write(node, img)`` /
+``close``): :class:`VideoSink`, :class:`ImageSink`. File names use
+:func:`expand_pattern` placeholders ``{FRAME}``, ``{NODE}``, ``{FOLDER}``.
+"""
+
+from .pattern import expand_pattern, node_patterns
+from .sinks import LOSSLESS_FOURCCS, ImageSink, VideoSink, lossless_fourcc
+from .sources import CameraSource, FrameSet, ImageSequenceSource, VideoSource, read_all
+
+__all__ = [
+    "LOSSLESS_FOURCCS", "CameraSource", "FrameSet", "ImageSequenceSource", "ImageSink",
+    "VideoSink", "VideoSource", "expand_pattern", "lossless_fourcc", "node_patterns", "read_all",
+]

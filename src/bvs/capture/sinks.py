@@ -1,0 +1,152 @@
+"""Frame sinks: video files and numbered images (thesis 3.4.1, "store captured data").
+
+A :class:`VideoSink` opens its ``cv2.VideoWriter`` lazily at the first frame, so the
+size need not be configured, and must be closed (the CaptureCV module does it in
+``teardown``, which the framework also runs on Ctrl-C / SIGTERM) so the container
+index is written and the file plays.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import cv2
+import numpy as np
+
+from ..errors import BVSError
+from .pattern import expand_pattern
+
+__all__ = ["ImageSink", "VideoSink", "lossless_fourcc"]
+
+_log = logging.getLogger("bvs.capture")
+
+#: Codecs this OpenCV/FFmpeg build writes without loss (checked in the tests).
+LOSSLESS_FOURCCS = ("FFV1", "HFYU", "png ")
+
+
+def lossless_fourcc(fourcc: str) -> bool:
+    """Whether ``fourcc`` is one of the lossless codecs (FFV1, HuffYUV, PNG)."""
+    return fourcc in LOSSLESS_FOURCCS
+
+
+def _to_bgr8(img: np.ndarray, color: bool) -> np.ndarray:
+    img = np.asarray(img)
+    if img.dtype != np.uint8:
+        img = np.clip(img, 0, 255).astype(np.uint8)
+    if color and img.ndim == 2:
+        img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    elif color and img.shape[2] == 4:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
+    elif not color and img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
+    return np.ascontiguousarray(img)
+
+
+class VideoSink:
+    """Write one video file per node.
+
+    Parameters
+    ----------
+    files : list of str
+        Output file per node (``{NODE}``/``{FOLDER}`` are expanded).
+    fourcc : str
+        Four-character codec code; ``"FFV1"`` (lossless, the default of CaptureCV),
+        ``"MJPG"``, ``"mp4v"``, ...
+    fps : float
+        Frame rate stored in the file.
+    color : bool
+        Write BGR (True) or grey (False) frames; inputs are converted as needed.
+    """
+
+    def __init__(self, files: list[str], fourcc: str = "FFV1", fps: float = 25.0,
+                 color: bool = True, folder: str = "", log: logging.Logger | None = None) -> None:
+        if len(fourcc) != 4:
+            raise BVSError(f"recordFOURCC must have four characters, not {fourcc!r}")
+        if fps <= 0:
+            raise BVSError(f"recordFPS must be positive, not {fps}")
+        self.files = [expand_pattern(f, None, i + 1, folder=folder) for i, f in enumerate(files)]
+        self.fourcc, self.fps, self.color = fourcc, float(fps), bool(color)
+        self.log = log or _log
+        self.writers: list[cv2.VideoWriter | None] = [None] * len(self.files)
+        self.sizes: list[tuple[int, int] | None] = [None] * len(self.files)
+        self.frames = [0] * len(self.files)
+
+    def open(self) -> None:
+        """Check that every output folder exists or can be created."""
+        for f in self.files:
+            d = os.path.dirname(os.path.abspath(f))
+            try:
+                os.makedirs(d, exist_ok=True)
+            except OSError as e:
+                raise BVSError(f"cannot create folder for video file {f}: {e}") from None
+
+    def write(self, node: int, img: np.ndarray) -> None:
+        """Append ``img`` to the file of 0-based ``node`` (opening it at the first frame)."""
+        frame = _to_bgr8(img, self.color)
+        h, w = frame.shape[:2]
+        if self.writers[node] is None:
+            wr = cv2.VideoWriter(self.files[node], cv2.VideoWriter_fourcc(*self.fourcc),
+                                 self.fps, (w, h), self.color)
+            if not wr.isOpened():
+                raise BVSError(f"cannot open video writer for {self.files[node]} "
+                               f"(codec {self.fourcc!r}, {w}x{h})")
+            self.writers[node], self.sizes[node] = wr, (w, h)
+        elif self.sizes[node] != (w, h):
+            raise BVSError(f"frame size {w}x{h} differs from {self.sizes[node][0]}x"
+                           f"{self.sizes[node][1]} of the video {self.files[node]} being written")
+        self.writers[node].write(frame)
+        self.frames[node] += 1
+
+    def close(self) -> None:
+        """Finalise every open file (idempotent)."""
+        for i, wr in enumerate(self.writers):
+            if wr is not None:
+                wr.release()
+                self.log.info("wrote %d frames to %s", self.frames[i], self.files[i])
+            self.writers[i] = None
+
+
+class ImageSink:
+    """Write numbered images, one pattern per node (the syntax of the image source).
+
+    The counter of each saved frame is the given one, or ``start, start + step, ...``.
+    """
+
+    def __init__(self, patterns: list[str], start: int = 0, step: int = 1, padding: int = 5,
+                 folder: str = "", params: list[int] | None = None) -> None:
+        self.patterns = list(patterns)
+        self.counter = int(start)
+        self.step = int(step)
+        self.padding, self.folder = padding, folder
+        self.params = params or []
+        for p in self.patterns:
+            if "{FRAME}" not in p:
+                raise BVSError(f"image pattern {p!r} for saving needs a {{FRAME}} placeholder")
+
+    def open(self) -> None:
+        for i, p in enumerate(self.patterns):
+            path = expand_pattern(p, 0, i + 1, self.padding, self.folder)
+            d = os.path.dirname(os.path.abspath(path))
+            try:
+                os.makedirs(d, exist_ok=True)
+            except OSError as e:
+                raise BVSError(f"cannot create folder for images {path}: {e}") from None
+
+    def path(self, node: int, counter: int) -> str:
+        return expand_pattern(self.patterns[node], counter, node + 1, self.padding, self.folder)
+
+    def write(self, node: int, img: np.ndarray, counter: int | None = None) -> str:
+        """Save ``img`` for 0-based ``node``; returns the path written."""
+        c = self.counter if counter is None else int(counter)
+        path = self.path(node, c)
+        if not cv2.imwrite(path, np.ascontiguousarray(img), self.params):
+            raise BVSError(f"cannot write image {path}")
+        return path
+
+    def advance(self) -> None:
+        """Move the default counter to the next frame number."""
+        self.counter += self.step
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,154 @@
+"""CaptureCV: cameras, video files and image sequences in and out (thesis 3.4.1).
+
+A thin adapter over :mod:`bvs.capture`. ``mode`` picks the job:
+
+- ``camera``, ``video``, ``image`` read ``numNodes`` synchronous streams and send them
+  on ``out1..N``, with the frame counter on ``outFrame``;
+- ``record`` (video files) and ``save`` (numbered images) write the inputs ``in1..N``.
+
+Thesis figure 4.1 reads as ``cap(CaptureCV.video)`` with ``[video] mode = video`` and
+``vid(CaptureCV.video_writer).in1(ground.out1)`` with ``[video_writer] mode = record``.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+import bvs
+from bvs.capture import (
+    CameraSource,
+    ImageSequenceSource,
+    ImageSink,
+    VideoSink,
+    VideoSource,
+    node_patterns,
+)
+from bvs.errors import BVSError
+
+READ_MODES = ("camera", "video", "image")
+WRITE_MODES = ("record", "save")
+
+
+class CaptureCV(bvs.Module):
+    """Frame source or sink with ``numNodes`` nodes (``out1..N`` or ``in1..N``)."""
+
+    outFrame = bvs.Output(int, doc="frame counter of the frames just sent (reading modes)")
+    inFrame = bvs.Input(int, doc="optional frame counter naming saved images (save mode)")
+
+    mode = bvs.Option(str, "camera", "camera, video, image (read) or record, save (write)",
+                      choices=READ_MODES + WRITE_MODES, mutable=False)
+    numNodes = bvs.Option(int, 1, "number of nodes: outputs out1..N or inputs in1..N",
+                          mutable=False)
+    cameraIndex = bvs.Option(list[str], [], "per node: device index or stream URL "
+                             "(default 0..N-1)", mutable=False)
+    cameraWidth = bvs.Option(int, 0, "requested camera width (0: driver default)", mutable=False)
+    cameraHeight = bvs.Option(int, 0, "requested camera height (0: driver default)",
+                              mutable=False)
+    cameraFPS = bvs.Option(float, 0.0, "requested camera frame rate (0: driver default)",
+                           mutable=False)
+    videoFiles = bvs.Option(list[str], [], "video file per node (or one with {NODE}); "
+                            "read in video mode, written in record mode", mutable=False)
+    imageFiles = bvs.Option(list[str], [], "image pattern per node (or one with {NODE}); "
+                            "placeholders {FRAME} {NODE} {FOLDER}", mutable=False)
+    folder = bvs.Option(str, "", "replacement of {FOLDER} in file names", mutable=False)
+    frameNumberPadding = bvs.Option(int, 5, "digits of {FRAME}", mutable=False)
+    counterStart = bvs.Option(int, 0, "first frame number (image/save modes)", mutable=False)
+    counterEnd = bvs.Option(int, -1, "last frame number, inclusive (-1: until a file is "
+                            "missing)", mutable=False)
+    stepSize = bvs.Option(int, 1, "frame number increment (image/save modes)", mutable=False)
+    loop = bvs.Option(bool, False, "restart at the beginning after the last frame "
+                      "(video/image modes)", mutable=False)
+    recordFOURCC = bvs.Option(str, "FFV1", "codec of recorded videos (FFV1 lossless, MJPG, "
+                              "mp4v, ...)", mutable=False)
+    recordFPS = bvs.Option(float, 25.0, "frame rate of recorded videos", mutable=False)
+    recordColor = bvs.Option(bool, True, "record BGR (true) or grey (false) video",
+                             mutable=False)
+    readColor = bvs.Option(bool, True, "image mode: read BGR (true) or grey (false)",
+                           mutable=False)
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        if self.numNodes < 1:
+            raise bvs.ConfigError(f"module {self.id!r}: numNodes must be >= 1, "
+                                  f"not {self.numNodes}")
+        writing = self.mode in WRITE_MODES
+        for i in range(1, self.numNodes + 1):
+            if writing:
+                self.add_input(f"in{i}", np.ndarray, f"frames of node {i} to write")
+            else:
+                self.add_output(f"out{i}", np.ndarray, f"frames of node {i}")
+        self.source = None
+        self.sink = None
+
+    # -- lifecycle --------------------------------------------------------------
+
+    def setup(self) -> None:
+        n, m = self.numNodes, self.mode
+        if m == "camera":
+            devices = self.cameraIndex or [str(i) for i in range(n)]
+            if len(devices) != n:
+                raise BVSError(f"module {self.id!r}: cameraIndex has {len(devices)} entries "
+                               f"for {n} nodes")
+            self.source = CameraSource(devices, self.cameraWidth, self.cameraHeight,
+                                       self.cameraFPS, log=self.log)
+        elif m == "video":
+            files = node_patterns(self.videoFiles, n, f"{self.section}.videoFiles")
+            self.source = VideoSource(files, loop=self.loop, folder=self.folder, log=self.log)
+        elif m == "image":
+            pats = node_patterns(self.imageFiles, n, f"{self.section}.imageFiles")
+            flags = cv2.IMREAD_COLOR if self.readColor else cv2.IMREAD_GRAYSCALE
+            self.source = ImageSequenceSource(
+                pats, self.counterStart, self.counterEnd, self.stepSize, self.loop,
+                self.frameNumberPadding, self.folder, flags=flags, log=self.log)
+        elif m == "record":
+            files = node_patterns(self.videoFiles, n, f"{self.section}.videoFiles")
+            self.sink = VideoSink(files, self.recordFOURCC, self.recordFPS, self.recordColor,
+                                  folder=self.folder, log=self.log)
+        else:
+            pats = node_patterns(self.imageFiles, n, f"{self.section}.imageFiles")
+            self.sink = ImageSink(pats, self.counterStart, self.stepSize,
+                                  self.frameNumberPadding, self.folder)
+        (self.source or self.sink).open()
+
+    def execute(self) -> bvs.Status:
+        if self.source is not None:
+            return self._read()
+        return self._write()
+
+    def teardown(self) -> None:
+        for part in (self.source, self.sink):
+            if part is not None:
+                part.close()
+
+    # -- work -------------------------------------------------------------------
+
+    def _read(self) -> bvs.Status:
+        fs = self.source.read()
+        if fs is None:
+            self.log.info("end of data after frame %s", getattr(self.source, "counter", "?"))
+            return bvs.Status.SHUTDOWN
+        if not fs.complete:
+            return bvs.Status.NOINPUT
+        for i, img in enumerate(fs.images, start=1):
+            self.outputs[f"out{i}"].send(img)
+        self.outFrame.send(fs.counter)
+        return bvs.Status.OK
+
+    def _write(self) -> bvs.Status:
+        frames = [self.inputs[f"in{i}"].receive() for i in range(1, self.numNodes + 1)]
+        if all(f is None for f in frames):
+            return bvs.Status.NOINPUT
+        counter = self.inFrame.receive() if self.inFrame.connected else None
+        if counter is None and self.inFrame.connected:
+            counter = self.inFrame.peek()
+        for node, img in enumerate(frames):
+            if img is None:
+                continue
+            if isinstance(self.sink, ImageSink):
+                self.sink.write(node, img, counter)
+            else:
+                self.sink.write(node, img)
+        if isinstance(self.sink, ImageSink):
+            self.sink.advance()
+        return bvs.Status.OK
