@@ -82,7 +82,8 @@ def test_video_round_trip_through_modules(tmp_path, fourcc, ext):
         sink.write(0, a)
         sink.write(1, b)
     sink.close()
-    reader = CaptureCV("cap", mode="video", numNodes=2, videoFiles=[str(tmp_path / "src{NODE}.avi")])
+    reader = CaptureCV("cap", mode="video", numNodes=2,
+                       videoFiles=[str(tmp_path / "src{NODE}.avi")])
     writer = CaptureCV("rec", mode="record", numNodes=2, recordFOURCC=fourcc,
                        videoFiles=[str(tmp_path / f"out1.{ext}"), str(tmp_path / f"out2.{ext}")])
     assert set(reader.outputs) == {"out1", "out2", "outFrame"}
