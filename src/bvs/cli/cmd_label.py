@@ -1,0 +1,47 @@
+"""``bvs label DATASET``: label accessible sections in the browser (thesis 4.2.2)."""
+
+from __future__ import annotations
+
+import argparse
+import webbrowser
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "label", help="label accessible sections in a browser",
+        description="Serve the labelling tool on a loopback address. Click include/exclude "
+                    "polygons per frame; saving writes meta/section/VIDEO/frame_%%05d.png "
+                    "(only the part connected to the bottom border) and the polygons as "
+                    "frame_%%05d.json beside it. See docs/label.md for the keyboard shortcuts.")
+    p.add_argument("dataset", metavar="DATASET", help="dataset folder (img/VIDEO/frame_%%05d.png)")
+    p.add_argument("--port", type=int, default=0, help="TCP port (default 0: pick a free one)")
+    p.add_argument("--host", default="127.0.0.1", help="loopback address (default 127.0.0.1)")
+    p.add_argument("--start", type=int, default=30, help="first frame to label (default 30)")
+    p.add_argument("--step", type=int, default=5, help="label every STEP-th frame (default 5)")
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import BVSError
+    from ..label import serve
+
+    server = serve(args.dataset, port=args.port, host=args.host, start=args.start,
+                   step=args.step)
+    prog = server.progress()
+    if not server.frames:
+        server.shutdown()
+        raise BVSError(f"{args.dataset}: no frames to label (start {args.start}, "
+                       f"step {args.step})")
+    print(f"bvs label: {prog['labelled']}/{prog['total']} frames labelled in "
+          f"{len(prog['videos'])} videos", flush=True)
+    print(f"bvs label: serving {server.url}  (Ctrl-C to stop)", flush=True)
+    if not args.no_browser:
+        webbrowser.open(server.url)
+    try:
+        server.wait()
+    except KeyboardInterrupt:
+        print("bvs label: stopped", flush=True)
+    finally:
+        server.shutdown()
+    return 0

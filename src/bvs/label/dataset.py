@@ -1,0 +1,165 @@
+"""Which frames of a dataset are to be labelled, and where their labels live.
+
+Layout (shared with ``bvs sim`` and ``bvs eval``)::
+
+    DIR/videos.txt                              optional: one video name per line
+    DIR/img/VIDEO/frame_%05d.png                left image ("R" suffix: right image)
+    DIR/meta/section/VIDEO/frame_%05d.png       label mask, uint8 0/255, image size
+    DIR/meta/section/VIDEO/frame_%05d.json      polygons the mask was made from
+
+Frames to label are those ``n >= start`` with ``(n - start) % step == 0`` whose left image
+exists (thesis 4.2.2: every fifth frame, the first 30 skipped).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import struct
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import BVSError
+
+_LEFT = re.compile(r"^frame_(\d{5,})\.png$")
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One frame to label: video name and frame number."""
+
+    video: str
+    number: int
+
+    @property
+    def name(self) -> str:
+        return f"frame_{self.number:05d}"
+
+
+def read_videos(root: Path) -> list[str]:
+    """Video names: lines of ``videos.txt`` (blank lines and ``#`` comments skipped), else every
+    folder under ``img/``, sorted."""
+    img = root / "img"
+    listing = root / "videos.txt"
+    if listing.is_file():
+        names = []
+        for lineno, line in enumerate(listing.read_text(encoding="utf-8").splitlines(), 1):
+            name = line.strip()
+            if not name or name.startswith("#"):
+                continue
+            if name in (".", "..") or "/" in name or "\\" in name:
+                raise BVSError(f"{listing}:{lineno}: bad video name {name!r}")
+            if not (img / name).is_dir():
+                raise BVSError(f"{listing}:{lineno}: video {name!r} has no folder {img / name}")
+            names.append(name)
+        return names
+    if not img.is_dir():
+        raise BVSError(f"{root}: not a dataset (no img/ folder and no videos.txt)")
+    return sorted(p.name for p in img.iterdir() if p.is_dir())
+
+
+def list_frames(root: Path | str, start: int = 30, step: int = 5) -> list[Frame]:
+    """All frames to label, in video order then frame order.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> for n in (29, 30, 31, 35, 45):
+    ...     _ = (d / "img" / "v").mkdir(parents=True, exist_ok=True)
+    ...     _ = (d / "img" / "v" / f"frame_{n:05d}.png").write_bytes(b"")
+    >>> [f.number for f in list_frames(d)]
+    [30, 35, 45]
+    """
+    root = Path(root)
+    if step < 1:
+        raise BVSError(f"--step must be >= 1, got {step}")
+    frames = []
+    for video in read_videos(root):
+        numbers = []
+        for p in (root / "img" / video).iterdir():
+            m = _LEFT.match(p.name)
+            if m:
+                n = int(m.group(1))
+                if n >= start and (n - start) % step == 0:
+                    numbers.append(n)
+        frames.extend(Frame(video, n) for n in sorted(numbers))
+    return frames
+
+
+def image_path(root: Path, f: Frame) -> Path:
+    return root / "img" / f.video / f"{f.name}.png"
+
+
+def mask_path(root: Path, f: Frame) -> Path:
+    return root / "meta" / "section" / f.video / f"{f.name}.png"
+
+
+def polygons_path(root: Path, f: Frame) -> Path:
+    return root / "meta" / "section" / f.video / f"{f.name}.json"
+
+
+def image_size(path: Path) -> tuple[int, int]:
+    """``(H, W)`` of a PNG from its IHDR chunk (falls back to decoding the image)."""
+    with open(path, "rb") as fh:
+        head = fh.read(24)
+    if len(head) == 24 and head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+        w, h = struct.unpack(">II", head[16:24])
+        return int(h), int(w)
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise BVSError(f"{path}: cannot read image")
+    return int(img.shape[0]), int(img.shape[1])
+
+
+def read_polygons(root: Path, f: Frame) -> list | None:
+    """The saved polygons of a frame, or None when there is no (readable) JSON."""
+    p = polygons_path(root, f)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    polys = data.get("polygons") if isinstance(data, dict) else None
+    return polys if isinstance(polys, list) else None
+
+
+def _atomic_temp(target: Path, data: bytes) -> Path:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return Path(tmp)
+
+
+def write_label(root: Path, f: Frame, mask: np.ndarray, polygons: list) -> None:
+    """Write mask PNG and polygons JSON, each via a temporary file and ``os.replace``.
+
+    Both temporary files are complete before either replaces its target, so a failure
+    (disk full, bad data) leaves the previous label untouched.
+    """
+    ok, png = cv2.imencode(".png", np.ascontiguousarray(mask, dtype=np.uint8))
+    if not ok:
+        raise BVSError(f"{mask_path(root, f)}: PNG encoding failed")
+    doc = {"version": 1, "video": f.video, "frame": f.number,
+           "height": int(mask.shape[0]), "width": int(mask.shape[1]),
+           "rasterization": "bvs.label.mask.label_mask", "polygons": polygons}
+    text = (json.dumps(doc, indent=1) + "\n").encode("utf-8")
+    tmp_mask = _atomic_temp(mask_path(root, f), png.tobytes())
+    try:
+        tmp_json = _atomic_temp(polygons_path(root, f), text)
+    except BaseException:
+        tmp_mask.unlink(missing_ok=True)
+        raise
+    os.replace(tmp_mask, mask_path(root, f))
+    os.replace(tmp_json, polygons_path(root, f))
