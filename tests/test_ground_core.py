@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ground_scenes import INVALID, add_box, add_pole, ground_plane
+from test_ground_scenes import INVALID, add_box, add_pole, ground_plane
 
 from bvs import ground
 from bvs.ground import (

@@ -42,3 +42,10 @@ def add_box(d: np.ndarray, x0: int, x1: int, y_top: int, y_foot: int) -> np.ndar
 def add_pole(d: np.ndarray, x0: int, width: int, y_foot: int) -> np.ndarray:
     """A vertical pole from row ``y_foot`` up to the top border."""
     return add_box(d, x0, x0 + width, 0, y_foot)
+
+
+def test_scene_generator_is_a_plane_below_the_horizon():
+    d = ground_plane(pitch=0.3)
+    assert (d[-1] > 0).all() and (d[0] == INVALID).all()
+    rows = d[200:, 256].astype(np.float64)
+    assert np.allclose(np.diff(rows, 2), 0, atol=1e-4)     # linear in the image
