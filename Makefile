@@ -3,15 +3,20 @@
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
+RUNTIME := $(VENV)/.installed-runtime
+TESTDEPS := $(VENV)/.installed-test
 
 .PHONY: demo test lint bench clean browser
 
-$(STAMP): pyproject.toml
+$(RUNTIME): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --upgrade --quiet pip
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e .
+	touch $(RUNTIME)
+
+$(TESTDEPS): $(RUNTIME)
 	$(PY) -m pip install --quiet -e '.[test]'
-	touch $(STAMP)
+	touch $(TESTDEPS)
 
 # Debian's Chromium for the labelling-tool browser test; best effort (the test skips
 # with a reason when it is missing, and CI turns that skip into a failure).
@@ -22,14 +27,14 @@ browser:
 	      || echo "warning: could not install chromium; browser tests will skip"; \
 	  else echo "note: chromium not installed; browser tests will skip"; fi; }
 
-test: $(STAMP) browser
+test: $(TESTDEPS) browser
 	$(PY) -m ruff check src tests benchmarks
 	$(PY) -m pytest
 
-demo: $(STAMP)
+demo: $(RUNTIME)
 	$(PY) -m bvs.demo
 
-lint: $(STAMP)
+lint: $(TESTDEPS)
 	$(PY) -m ruff check src tests benchmarks
 
 clean:
