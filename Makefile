@@ -10,7 +10,6 @@ TESTDEPS := $(VENV)/.installed-test
 
 $(RUNTIME): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e .
 	touch $(RUNTIME)
 
