@@ -9,7 +9,9 @@ from ..errors import ConfigError
 
 
 def add_config_arguments(p: argparse.ArgumentParser, required: bool = True) -> None:
-    p.add_argument("conf", nargs="?" if not required else None, metavar="CONF",
+    # CONF is optional for argparse even when required: --bvs.config=FILE may give it
+    # instead, and load_config reports when neither does.
+    p.add_argument("conf", nargs="?", metavar="CONF",
                    help="config file (thesis figure 3.2 syntax)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.OPTION=VALUE",
