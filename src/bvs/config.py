@@ -243,14 +243,17 @@ class Config:
     def load_file(self, path: str | os.PathLike[str], _stack: tuple[str, ...] = (),
                   _where: str | None = None) -> None:
         """Parse a config file into this store (later values win)."""
-        resolved = os.path.realpath(path)
+        prefix = f"{_where}: " if _where else ""
+        try:
+            resolved = os.path.realpath(path)
+        except (OSError, ValueError) as exc:  # ValueError: embedded NUL byte
+            raise ConfigError(f"{prefix}cannot read config file {str(path)!r}: {exc}") from exc
         if resolved in _stack:
             chain = " -> ".join([*_stack, resolved])
             raise ConfigError(f"{_where or path}: source loop: {chain}")
         try:
             text = Path(path).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            prefix = f"{_where}: " if _where else ""
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise ConfigError(f"{prefix}cannot read config file {str(path)!r}: {exc}") from exc
         self.files.append(str(path))
         self._parse(text, str(path), os.path.dirname(os.path.abspath(path)), (*_stack, resolved))
