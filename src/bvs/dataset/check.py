@@ -1,0 +1,193 @@
+"""``bvs dataset check``: what a dataset holds and what is wrong with it."""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from . import layout
+from .reader import Dataset, DatasetError
+
+__all__ = ["CheckReport", "VideoSummary", "check", "png_size", "require"]
+
+#: What each ``bvs eval --stereo`` source needs per labelled frame.
+NEEDS = {
+    "elas": ("right",),
+    "sgbm": ("right",),
+    "precomputed": ("disparity",),
+    "gt": ("gt_disparity",),
+    None: (),
+}
+
+
+def png_size(path: layout.PathLike) -> tuple[int, int] | None:
+    """``(height, width)`` from a PNG header without decoding it; None if not a PNG."""
+    with open(path, "rb") as f:
+        head = f.read(24)
+    if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        return None
+    w, h = struct.unpack(">II", head[16:24])
+    return int(h), int(w)
+
+
+@dataclass
+class VideoSummary:
+    name: str
+    frames: int = 0
+    labels: int = 0
+    disparities: int = 0
+    gt_disparities: int = 0
+
+
+@dataclass
+class CheckReport:
+    """Result of :func:`check`: per-video counts and a list of one-line problems."""
+
+    root: Path
+    videos: list[VideoSummary] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def format(self, max_problems: int = 50) -> str:
+        lines = [f"dataset {self.root}"]
+        lines.append(f"  {'video':<24} {'frames':>7} {'labels':>7} {'disp':>6} {'gt':>6}")
+        for v in self.videos:
+            lines.append(f"  {v.name:<24} {v.frames:>7} {v.labels:>7} {v.disparities:>6} "
+                         f"{v.gt_disparities:>6}")
+        total = (sum(v.frames for v in self.videos), sum(v.labels for v in self.videos))
+        lines.append(f"  {len(self.videos)} videos, {total[0]} frames, {total[1]} labelled")
+        if self.problems:
+            lines.append(f"{len(self.problems)} problem(s):")
+            lines.extend(f"  {p}" for p in self.problems[:max_problems])
+            if len(self.problems) > max_problems:
+                lines.append(f"  ... and {len(self.problems) - max_problems} more")
+        else:
+            lines.append("no problems found")
+        return "\n".join(lines)
+
+
+def check(root: layout.PathLike, stereo: str | None = None,
+          videos: list[str] | None = None, max_problems: int | None = None) -> CheckReport:
+    """Check a dataset folder.
+
+    Reports per video the frame, label, disparity and ground-truth counts, and as
+    problems: missing folders, videos without labels, a label without its left image,
+    a missing right image (not with ``stereo`` "gt" or "precomputed"), a label (or
+    ground-truth disparity) whose size differs from its image, a non-binary label, a
+    ground-truth disparity that is not uint16, and,
+    with ``stereo``, what that ``bvs eval --stereo`` source lacks.
+
+    Parameters
+    ----------
+    root : path
+        Dataset folder.
+    stereo : {"elas", "sgbm", "precomputed", "gt"}, optional
+        Also require what this disparity source needs for every labelled frame.
+    videos : list of str, optional
+        Only these videos.
+    max_problems : int, optional
+        Stop early after this many problems (used to fail fast).
+    """
+    report = CheckReport(Path(root))
+    try:
+        ds = Dataset(root, videos)
+    except DatasetError as exc:
+        report.problems.append(str(exc))
+        return report
+    if stereo not in NEEDS:
+        raise DatasetError(f"unknown disparity source {stereo!r}; one of "
+                           f"{', '.join(k for k in NEEDS if k)}")
+    needs = NEEDS[stereo]
+    names = ds.videos
+    if not names:
+        report.problems.append(f"{ds.root / layout.IMG}: no videos")
+    for name in names:
+        if max_problems is not None and len(report.problems) >= max_problems:
+            break
+        _check_video(ds, name, needs, stereo in (None, "elas", "sgbm"), report)
+    return report
+
+
+def _check_video(ds: Dataset, name: str, needs: tuple[str, ...], need_right: bool,
+                 report: CheckReport) -> None:
+    root = ds.root
+    problems = report.problems
+    img_dir = root / layout.IMG / name
+    if not img_dir.is_dir():
+        problems.append(f"{img_dir}: video folder missing (listed in {layout.VIDEOS})")
+        report.videos.append(VideoSummary(name))
+        return
+    frames = ds.frames(name)
+    labels = ds.labelled(name)
+    disp_dir = root / layout.DISPARITIES / name
+    gt_dir = root / layout.GT_DISPARITY / name
+    n_disp = len(list(disp_dir.glob("frame_*.npz"))) if disp_dir.is_dir() else 0
+    n_gt = len(list(gt_dir.glob("frame_*.png"))) if gt_dir.is_dir() else 0
+    report.videos.append(VideoSummary(name, len(frames), len(labels), n_disp, n_gt))
+    if not frames:
+        problems.append(f"{img_dir}: no frame_%05d.png images")
+    if not labels:
+        problems.append(f"{root / layout.LABELS / name}: no labels for video {name!r}")
+    frame_set = set(frames)
+    for f in frames if need_right else ():
+        right = layout.right_path(root, name, f)
+        if not right.is_file():
+            problems.append(f"{right}: missing right image")
+    for f in labels:
+        lab_path = layout.label_path(root, name, f)
+        left = layout.left_path(root, name, f)
+        if f not in frame_set:
+            problems.append(f"{lab_path}: label without left image {left.name}")
+            continue
+        size = png_size(left)
+        lab = cv2.imread(str(lab_path), cv2.IMREAD_UNCHANGED)
+        if lab is None:
+            problems.append(f"{lab_path}: unreadable label")
+            continue
+        if size is not None and lab.shape[:2] != size:
+            problems.append(f"{lab_path}: label is {lab.shape[1]}x{lab.shape[0]}, "
+                            f"image is {size[1]}x{size[0]}")
+        if lab.ndim != 2 or lab.dtype != np.uint8:
+            problems.append(f"{lab_path}: label must be 8-bit single channel, got "
+                            f"{lab.dtype} with {1 if lab.ndim == 2 else lab.shape[2]} channels")
+        else:
+            values = np.unique(lab)
+            if not np.isin(values, (0, 255)).all():
+                bad = [int(v) for v in values if v not in (0, 255)][:5]
+                problems.append(f"{lab_path}: label is not binary 0/255 (also has {bad})")
+        gt = layout.gt_disparity_path(root, name, f)
+        if gt.is_file():
+            gsize = png_size(gt)
+            png = cv2.imread(str(gt), cv2.IMREAD_UNCHANGED)
+            if png is None or png.dtype != np.uint16 or png.ndim != 2:
+                problems.append(f"{gt}: ground-truth disparity must be a 16-bit "
+                                "single-channel PNG")
+            elif size is not None and gsize != size:
+                problems.append(f"{gt}: ground-truth disparity is {gsize[1]}x{gsize[0]}, "
+                                f"image is {size[1]}x{size[0]}")
+        if "gt_disparity" in needs and not gt.is_file():
+            problems.append(f"{gt}: missing ground-truth disparity (needed by --stereo gt)")
+        if "disparity" in needs:
+            dp = layout.disparity_path(root, name, f)
+            if not dp.is_file():
+                problems.append(f"{dp}: missing precomputed disparity "
+                                "(needed by --stereo precomputed)")
+
+
+def require(root: layout.PathLike, stereo: str | None = None,
+            videos: list[str] | None = None) -> CheckReport:
+    """:func:`check`, raising :class:`DatasetError` with the first problems if any."""
+    report = check(root, stereo, videos, max_problems=20)
+    if not report.ok:
+        shown = report.problems[:5]
+        more = f" (and {len(report.problems) - 5} more; run `bvs dataset check`)" \
+            if len(report.problems) > 5 else ""
+        raise DatasetError(f"dataset {root} is not usable: " + "; ".join(shown) + more)
+    return report
