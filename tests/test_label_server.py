@@ -65,10 +65,10 @@ def test_list_frames_start_step_and_videos_txt(tmp_path):
         ("alpha", 30), ("alpha", 35), ("alpha", 40), ("beta", 30), ("beta", 35)]
     assert [(f.video, f.number) for f in list_frames(tmp_path, start=29, step=2)] == [
         ("alpha", 29), ("alpha", 31), ("alpha", 35), ("beta", 35)]
-    (tmp_path / "videos.txt").write_text("# only beta\nbeta\n\n")
+    (tmp_path / "videos.txt").write_text("# only beta\nbeta  # the second\n\n")
     assert {f.video for f in list_frames(tmp_path)} == {"beta"}
     (tmp_path / "videos.txt").write_text("gamma\n")
-    with pytest.raises(BVSError, match="videos.txt:1"):
+    with pytest.raises(BVSError, match="videos.txt: video 'gamma' has no folder"):
         list_frames(tmp_path)
 
 

@@ -1,8 +1,8 @@
 """Which frames of a dataset are to be labelled, and where their labels live.
 
-Layout (shared with ``bvs sim`` and ``bvs eval``)::
+Layout (:mod:`bvs.dataset.layout`, shared with ``bvs sim`` and ``bvs eval``)::
 
-    DIR/videos.txt                              optional: one video name per line
+    DIR/videos.txt                              optional: one video name a line
     DIR/img/VIDEO/frame_%05d.png                left image ("R" suffix: right image)
     DIR/meta/section/VIDEO/frame_%05d.png       label mask, uint8 0/255, image size
     DIR/meta/section/VIDEO/frame_%05d.json      polygons the mask was made from
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import struct
 import tempfile
 from dataclasses import dataclass
@@ -24,9 +23,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..dataset import Dataset, layout
 from ..errors import BVSError
-
-_LEFT = re.compile(r"^frame_(\d{5,})\.png$")
 
 
 @dataclass(frozen=True)
@@ -42,25 +40,16 @@ class Frame:
 
 
 def read_videos(root: Path) -> list[str]:
-    """Video names: lines of ``videos.txt`` (blank lines and ``#`` comments skipped), else every
-    folder under ``img/``, sorted."""
-    img = root / "img"
-    listing = root / "videos.txt"
-    if listing.is_file():
-        names = []
-        for lineno, line in enumerate(listing.read_text(encoding="utf-8").splitlines(), 1):
-            name = line.strip()
-            if not name or name.startswith("#"):
-                continue
-            if name in (".", "..") or "/" in name or "\\" in name:
-                raise BVSError(f"{listing}:{lineno}: bad video name {name!r}")
-            if not (img / name).is_dir():
-                raise BVSError(f"{listing}:{lineno}: video {name!r} has no folder {img / name}")
-            names.append(name)
-        return names
-    if not img.is_dir():
-        raise BVSError(f"{root}: not a dataset (no img/ folder and no videos.txt)")
-    return sorted(p.name for p in img.iterdir() if p.is_dir())
+    """Video names as :class:`bvs.dataset.Dataset` lists them (``videos.txt``, else every
+    folder under ``img/``); a listed video without an image folder is an error."""
+    videos = Dataset(root).videos
+    for name in videos:
+        if name in (".", "..") or "/" in name or "\\" in name:
+            raise BVSError(f"{layout.videos_path(root)}: bad video name {name!r}")
+        if not (root / layout.IMG / name).is_dir():
+            raise BVSError(f"{layout.videos_path(root)}: video {name!r} has no folder "
+                           f"{root / layout.IMG / name}")
+    return videos
 
 
 def list_frames(root: Path | str, start: int = 30, step: int = 5) -> list[Frame]:
@@ -79,29 +68,24 @@ def list_frames(root: Path | str, start: int = 30, step: int = 5) -> list[Frame]
     root = Path(root)
     if step < 1:
         raise BVSError(f"--step must be >= 1, got {step}")
+    ds = Dataset(root)
     frames = []
     for video in read_videos(root):
-        numbers = []
-        for p in (root / "img" / video).iterdir():
-            m = _LEFT.match(p.name)
-            if m:
-                n = int(m.group(1))
-                if n >= start and (n - start) % step == 0:
-                    numbers.append(n)
-        frames.extend(Frame(video, n) for n in sorted(numbers))
+        frames.extend(Frame(video, n) for n in ds.frames(video)
+                      if n >= start and (n - start) % step == 0)
     return frames
 
 
 def image_path(root: Path, f: Frame) -> Path:
-    return root / "img" / f.video / f"{f.name}.png"
+    return layout.left_path(root, f.video, f.number)
 
 
 def mask_path(root: Path, f: Frame) -> Path:
-    return root / "meta" / "section" / f.video / f"{f.name}.png"
+    return layout.label_path(root, f.video, f.number)
 
 
 def polygons_path(root: Path, f: Frame) -> Path:
-    return root / "meta" / "section" / f.video / f"{f.name}.json"
+    return mask_path(root, f).with_suffix(".json")
 
 
 def image_size(path: Path) -> tuple[int, int]:
