@@ -11,8 +11,23 @@ from .calibfile import (
     rectify_pair,
     save_calibration,
 )
+from .calibrate import (
+    CameraCalibration,
+    StereoReport,
+    calibrate_camera,
+    calibrate_single,
+    calibrate_stereo,
+    pair_detections,
+    view_errors,
+)
+from .guide import CalibrationGuide, serpentine_order
+from .patterns import PATTERNS, Detection, PatternSpec, detect, detect_two_stage, render_pattern
+from .shots import SHOT_PATTERN, draw_grid_overlay, load_shots, save_shot
 
 __all__ = [
-    "REQUIRED_KEYS", "StereoCalibration", "load_calibration", "rectify_maps", "rectify_pair",
-    "save_calibration",
+    "PATTERNS", "REQUIRED_KEYS", "SHOT_PATTERN", "CalibrationGuide", "CameraCalibration",
+    "Detection", "PatternSpec", "StereoCalibration", "StereoReport", "calibrate_camera",
+    "calibrate_single", "calibrate_stereo", "detect", "detect_two_stage", "draw_grid_overlay",
+    "load_calibration", "load_shots", "pair_detections", "rectify_maps", "rectify_pair",
+    "render_pattern", "save_calibration", "save_shot", "serpentine_order", "view_errors",
 ]

@@ -1,0 +1,102 @@
+"""Synthetic calibration shots: a flat pattern seen by a known (stereo) camera.
+
+Used by the tests and for trying the calibration without a camera. Each output
+pixel ``u`` is traced back exactly: ``n = undistort(u; K, D)`` gives the normalised
+ray, the board plane pose ``(R_b, t_b)`` gives the homography ``H = [r1 r2 t_b]``
+from board to normalised coordinates, so the board point is ``H^-1 n`` and its
+texture pixel ``A H^-1 n`` (``A`` from :func:`~bvs.calib.patterns.render_pattern`).
+The texture is sampled with ``cv2.remap`` (bilinear), then blurred and noised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+__all__ = ["Rig", "random_board_poses", "render_view"]
+
+
+@dataclass
+class Rig:
+    """A stereo rig: ``x2 = R x1 + T`` (camera 1 = left)."""
+
+    K1: np.ndarray
+    D1: np.ndarray
+    K2: np.ndarray
+    D2: np.ndarray
+    R: np.ndarray
+    T: np.ndarray
+    size: tuple[int, int]
+
+    def pose2(self, rvec: np.ndarray, tvec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Board pose in camera 2 from its pose in camera 1."""
+        Rb = cv2.Rodrigues(np.asarray(rvec, float))[0]
+        return (cv2.Rodrigues(self.R @ Rb)[0],
+                self.R @ np.asarray(tvec, float).reshape(3, 1) + self.T.reshape(3, 1))
+
+
+def render_view(texture: np.ndarray, A: np.ndarray, K: np.ndarray, D: np.ndarray,
+                rvec: np.ndarray, tvec: np.ndarray, size: tuple[int, int],
+                blur: float = 0.6, noise: float = 2.0,
+                rng: np.random.Generator | None = None) -> np.ndarray:
+    """Image (uint8, ``size = (w, h)``) of the flat ``texture`` at pose ``rvec, tvec``."""
+    w, h = size
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    pix = np.stack([u.ravel(), v.ravel()], 1).reshape(-1, 1, 2)
+    crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-10)
+    n = cv2.undistortPoints(pix, K, D, R=np.eye(3), P=np.eye(3), criteria=crit).reshape(-1, 2)
+    Rb = cv2.Rodrigues(np.asarray(rvec, float))[0]
+    H = np.column_stack([Rb[:, 0], Rb[:, 1], np.asarray(tvec, float).ravel()])
+    M = A @ np.linalg.inv(H)
+    q = M @ np.vstack([n.T, np.ones(len(n))])
+    mx = (q[0] / q[2]).reshape(h, w).astype(np.float32)
+    my = (q[1] / q[2]).reshape(h, w).astype(np.float32)
+    img = cv2.remap(texture, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                    borderValue=255).astype(np.float32)
+    if blur > 0:
+        img = cv2.GaussianBlur(img, (0, 0), blur)
+    if noise > 0:
+        rng = rng or np.random.default_rng(0)
+        img = img + rng.normal(0, noise, img.shape).astype(np.float32)
+    return np.clip(np.round(img), 0, 255).astype(np.uint8)
+
+
+def random_board_poses(n: int, pattern_size: tuple[float, float], rig: Rig,
+                       object_points: np.ndarray, distance: tuple[float, float] = (0.45, 0.8),
+                       max_tilt_deg: float = 35.0, margin: int = 15,
+                       rng: np.random.Generator | None = None) -> list[tuple[np.ndarray,
+                                                                             np.ndarray]]:
+    """``n`` board poses ``(rvec, tvec)`` in camera 1 with all points inside both images
+    (``margin`` px from the border), tilted up to ``max_tilt_deg`` about x and y."""
+    rng = rng or np.random.default_rng(1)
+    w, h = rig.size
+    out = []
+    cx, cy = pattern_size[0] / 2, pattern_size[1] / 2
+    for _ in range(100 * n):
+        if len(out) == n:
+            break
+        ax, ay = np.deg2rad(rng.uniform(-max_tilt_deg, max_tilt_deg, 2))
+        az = np.deg2rad(rng.uniform(-15, 15))
+        Rb = cv2.Rodrigues(np.array([ax, 0, 0]))[0] @ cv2.Rodrigues(np.array([0, ay, 0]))[0] \
+            @ cv2.Rodrigues(np.array([0, 0, az]))[0]
+        z = rng.uniform(*distance)
+        # the board centre lands on a random pixel of camera 1
+        px = np.array([rng.uniform(0.1, 0.9) * w, rng.uniform(0.1, 0.9) * h, 1.0])
+        ray = np.linalg.inv(rig.K1) @ px
+        centre = ray / ray[2] * z
+        t = centre - Rb @ np.array([cx, cy, 0.0])
+        rvec = cv2.Rodrigues(Rb)[0]
+        ok = True
+        for K, D, (r, tt) in ((rig.K1, rig.D1, (rvec, t)), (rig.K2, rig.D2, rig.pose2(rvec, t))):
+            p, _ = cv2.projectPoints(object_points.astype(np.float64), r, tt, K, D)
+            p = p.reshape(-1, 2)
+            Xc = (cv2.Rodrigues(r)[0] @ object_points.T.astype(float)).T + np.ravel(tt)
+            if (Xc[:, 2] <= 0.05).any() or (p < margin).any() or (p[:, 0] > w - margin).any() \
+                    or (p[:, 1] > h - margin).any():
+                ok = False
+                break
+        if ok:
+            out.append((rvec.ravel(), t.ravel()))
+    return out
