@@ -1,0 +1,275 @@
+"""Ray casting of a packed scene (numba, one ray per pixel, analytic intersections).
+
+For a camera with centre ``o`` and camera-to-world rotation ``R``, the ray of pixel
+``(i, j)`` is ``o + t * R @ r[i, j]`` where ``r`` is the pixel's direction in camera
+coordinates scaled so that its ``z`` component is 1. The ray parameter ``t`` of the
+nearest hit is therefore the depth ``Z`` of the hit point in that camera, and the
+disparity of a rectified pair with focal length ``f`` and baseline ``B`` is ``f*B/Z``.
+
+Intersections:
+
+* quad ``p0 + a*u + b*v``: ``t = (p0 - o)·n / (d·n)``, hit when ``a, b`` in [0, 1];
+* box: slab method in the box frame (yaw about the vertical);
+* vertical cylinder: the quadratic in ``x, z`` plus the top cap.
+
+Shading is Lambertian: ``albedo * (ambient + (1 - ambient) * max(0, n·L))`` with the
+normal facing the camera.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .scene import BOX, QUAD, WALK_SIDES, WALK_TOP
+from .textures import shade_texture
+
+INF = 1e30
+
+
+@njit(cache=True, nogil=True)
+def _hit_quad(p, ox, oy, oz, dx, dy, dz):
+    nx, ny, nz = p[12], p[13], p[14]
+    den = dx * nx + dy * ny + dz * nz
+    if abs(den) < 1e-12:
+        return INF, 0
+    t = ((p[3] - ox) * nx + (p[4] - oy) * ny + (p[5] - oz) * nz) / den
+    if t <= 1e-6:
+        return INF, 0
+    wx = ox + t * dx - p[3]
+    wy = oy + t * dy - p[4]
+    wz = oz + t * dz - p[5]
+    a = (wx * p[6] + wy * p[7] + wz * p[8]) / p[15]
+    if a < 0.0 or a > 1.0:
+        return INF, 0
+    b = (wx * p[9] + wy * p[10] + wz * p[11]) / p[16]
+    if b < 0.0 or b > 1.0:
+        return INF, 0
+    return t, 0
+
+
+@njit(cache=True, nogil=True)
+def _to_box(p, x, y, z):
+    c, s = p[9], p[10]
+    return c * x - s * z, y, s * x + c * z
+
+
+@njit(cache=True, nogil=True)
+def _hit_box(p, ox, oy, oz, dx, dy, dz):
+    qx, qy, qz = _to_box(p, ox - p[3], oy - p[4], oz - p[5])
+    lx, ly, lz = _to_box(p, dx, dy, dz)
+    tn = -INF
+    tf = INF
+    face = -1
+    q = (qx, qy, qz)
+    dl = (lx, ly, lz)
+    for a in range(3):
+        h = p[6 + a]
+        if abs(dl[a]) < 1e-12:
+            if q[a] < -h or q[a] > h:
+                return INF, 0
+            continue
+        t1 = (-h - q[a]) / dl[a]
+        t2 = (h - q[a]) / dl[a]
+        f = 2 * a
+        if t1 > t2:
+            t1, t2 = t2, t1
+            f = 2 * a + 1  # entering through the + face
+        if t1 > tn:
+            tn = t1
+            face = f
+        if t2 < tf:
+            tf = t2
+        if tn > tf:
+            return INF, 0
+    if tn <= 1e-6:  # behind, or the camera is inside the box
+        return INF, 0
+    return tn, face
+
+
+@njit(cache=True, nogil=True)
+def _hit_cyl(p, ox, oy, oz, dx, dy, dz):
+    r = p[6]
+    y0 = p[4]
+    y1 = y0 + p[7]
+    best = INF
+    face = 0
+    ex = ox - p[3]
+    ez = oz - p[5]
+    a = dx * dx + dz * dz
+    if a > 1e-12:
+        b = ex * dx + ez * dz
+        c = ex * ex + ez * ez - r * r
+        disc = b * b - a * c
+        if disc >= 0.0:
+            t = (-b - math.sqrt(disc)) / a
+            if t > 1e-6:
+                y = oy + t * dy
+                if y0 <= y <= y1:
+                    best = t
+    if abs(dy) > 1e-12:
+        t = (y1 - oy) / dy
+        if 1e-6 < t < best:
+            x = ex + t * dx
+            z = ez + t * dz
+            if x * x + z * z <= r * r:
+                best = t
+                face = 1
+    return best, face
+
+
+@njit(cache=True, nogil=True)
+def _surface(p, face, hx, hy, hz):
+    """Normal ``(nx, ny, nz)``, texture coordinate ``(s, t)`` and walk flag at a hit."""
+    typ = int(p[0])
+    flags = int(p[2])
+    if typ == QUAD:
+        wx, wy, wz = hx - p[3], hy - p[4], hz - p[5]
+        s = (wx * p[6] + wy * p[7] + wz * p[8]) / math.sqrt(p[15])
+        t = (wx * p[9] + wy * p[10] + wz * p[11]) / math.sqrt(p[16])
+        walk = 1 if (flags & WALK_TOP) else 0
+        return p[12], p[13], p[14], s, t, walk
+    if typ == BOX:
+        lx, ly, lz = _to_box(p, hx - p[3], hy - p[4], hz - p[5])
+        ax = face // 2
+        sg = 1.0 if face % 2 == 1 else -1.0
+        c, sn = p[9], p[10]
+        if ax == 0:
+            nx, ny, nz = sg * c, 0.0, -sg * sn
+            s, t = lz + p[8], ly + p[7]
+        elif ax == 1:
+            nx, ny, nz = 0.0, sg, 0.0
+            s, t = lx + p[6], lz + p[8]
+        else:
+            nx, ny, nz = sg * sn, 0.0, sg * c
+            s, t = lx + p[6], ly + p[7]
+        s += 3.7 * face
+        if ax == 1 and sg > 0:
+            walk = 1 if (flags & (WALK_TOP | WALK_SIDES)) else 0
+        else:
+            walk = 1 if (flags & WALK_SIDES) else 0
+        return nx, ny, nz, s, t, walk
+    # cylinder
+    ex, ez = hx - p[3], hz - p[5]
+    if face == 1:
+        return 0.0, 1.0, 0.0, ex, ez, 0
+    r = p[6]
+    return ex / r, 0.0, ez / r, math.atan2(ez, ex) * r, hy - p[4], 0
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def trace(rays, rot, origin, prims, mats, ranges, sun, ambient, sky, inv_f,
+          albedo_out, depth_out, walk_out):
+    """Cast one ray per pixel; fill brightness (0..1), depth ``t`` (0 = sky) and walk flag.
+
+    ``ranges[k] = (row0, row1, col0, col1)`` is the inclusive pixel rectangle outside which
+    primitive ``k`` cannot be hit (view culling).
+    """
+    H, W = rays.shape[0], rays.shape[1]
+    n = prims.shape[0]
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    for i in prange(H):
+        for j in range(W):
+            cx, cy, cz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            dx = rot[0, 0] * cx + rot[0, 1] * cy + rot[0, 2] * cz
+            dy = rot[1, 0] * cx + rot[1, 1] * cy + rot[1, 2] * cz
+            dz = rot[2, 0] * cx + rot[2, 1] * cy + rot[2, 2] * cz
+            best = INF
+            bk = -1
+            bf = 0
+            for k in range(n):
+                if i < ranges[k, 0] or i > ranges[k, 1] or j < ranges[k, 2] or j > ranges[k, 3]:
+                    continue
+                p = prims[k]
+                typ = int(p[0])
+                if typ == QUAD:
+                    t, f = _hit_quad(p, ox, oy, oz, dx, dy, dz)
+                elif typ == BOX:
+                    t, f = _hit_box(p, ox, oy, oz, dx, dy, dz)
+                else:
+                    t, f = _hit_cyl(p, ox, oy, oz, dx, dy, dz)
+                if t < best:
+                    best = t
+                    bk = k
+                    bf = f
+            dn = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if bk < 0:
+                el = dy / dn
+                albedo_out[i, j] = sky * (0.8 + 0.2 * min(max(el * 3.0, 0.0), 1.0))
+                depth_out[i, j] = 0.0
+                walk_out[i, j] = 0
+                continue
+            p = prims[bk]
+            hx, hy, hz = ox + best * dx, oy + best * dy, oz + best * dz
+            nx, ny, nz, s, t, walk = _surface(p, bf, hx, hy, hz)
+            cosi = (nx * dx + ny * dy + nz * dz) / dn
+            if cosi > 0.0:  # make the normal face the camera
+                nx, ny, nz = -nx, -ny, -nz
+                cosi = -cosi
+            foot = best * dn * inv_f / max(-cosi, 0.15)
+            a = shade_texture(mats[int(p[1])], s, t, foot)
+            lam = max(nx * sun[0] + ny * sun[1] + nz * sun[2], 0.0)
+            albedo_out[i, j] = a * (ambient + (1.0 - ambient) * lam)
+            depth_out[i, j] = best
+            walk_out[i, j] = walk
+
+
+def pinhole_rays(K: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Camera-frame ray directions ``K^-1 [j, i, 1]`` of every pixel, shape ``(h, w, 3)``."""
+    w, h = size
+    Ki = np.linalg.inv(np.asarray(K, float)[:3, :3])
+    jj, ii = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+    pix = np.stack([jj, ii, np.ones_like(jj)], axis=-1)
+    r = pix @ Ki.T
+    return np.ascontiguousarray(r / r[..., 2:3])
+
+
+def cull_ranges(corners: np.ndarray, rot: np.ndarray, origin: np.ndarray, K: np.ndarray,
+                size: tuple[int, int], margin: float = 2.0) -> np.ndarray:
+    """Pixel rectangle ``(row0, row1, col0, col1)`` per primitive from its bounding corners.
+
+    A primitive whose bounding points all lie behind the camera gets an empty range; one
+    with points on both sides of the image plane keeps the whole image.
+    """
+    w, h = size
+    cam = (corners - origin) @ rot  # world -> camera: R^T (X - o)
+    z = cam[..., 2]
+    out = np.empty((len(corners), 4), dtype=np.int64)
+    out[:] = (0, h - 1, 0, w - 1)
+    behind = (z <= 1e-3).all(axis=1)
+    front = (z > 1e-3).all(axis=1)
+    if front.any():
+        c = cam[front]
+        u = K[0, 0] * c[..., 0] / c[..., 2] + K[0, 1] * c[..., 1] / c[..., 2] + K[0, 2]
+        v = K[1, 1] * c[..., 1] / c[..., 2] + K[1, 2]
+        mx = margin + 0.0
+        r = np.stack([np.floor(v.min(1) - mx), np.ceil(v.max(1) + mx),
+                      np.floor(u.min(1) - mx), np.ceil(u.max(1) + mx)], axis=1)
+        r = np.clip(r, -1, max(w, h) + 1).astype(np.int64)
+        out[front] = r
+    out[behind] = (1, 0, 1, 0)
+    return out
+
+
+def render_view(prims: np.ndarray, mats: np.ndarray, corners: np.ndarray, rays: np.ndarray,
+                rot: np.ndarray, origin: np.ndarray, K: np.ndarray, *, sun, ambient: float,
+                sky: float, cull_margin: float = 2.0):
+    """Render one camera: ``(brightness float32, depth float32, walk uint8)``, each ``(h, w)``.
+
+    ``K`` is used for view culling and the pixel footprint only; the geometry comes from
+    ``rays`` (camera frame, ``z = 1``), ``rot`` (camera-to-world) and ``origin``.
+    """
+    h, w = rays.shape[:2]
+    rot = np.ascontiguousarray(rot, dtype=np.float64)
+    origin = np.ascontiguousarray(origin, dtype=np.float64)
+    sun = np.asarray(sun, float)
+    sun = sun / np.linalg.norm(sun)
+    ranges = cull_ranges(corners, rot, origin, K, (w, h), cull_margin)
+    alb = np.empty((h, w), np.float32)
+    dep = np.empty((h, w), np.float32)
+    walk = np.empty((h, w), np.uint8)
+    trace(rays, rot, origin, prims, mats, ranges, sun, float(ambient), float(sky),
+          1.0 / float(K[0, 0]), alb, dep, walk)
+    return alb, dep, walk

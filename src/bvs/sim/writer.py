@@ -1,0 +1,167 @@
+"""Write synthetic walks in the dataset layout of the thesis (issue 5 layout).
+
+::
+
+    OUTDIR/videos.txt                                   one video folder name per line
+    OUTDIR/calib.yml                                    rig calibration (see below)
+    OUTDIR/img/VIDEO/frame_%05d.png                     left view, 8-bit grey
+    OUTDIR/img/VIDEO/frame_%05dR.png                    right view
+    OUTDIR/meta/section/VIDEO/frame_%05d.png            accessible section 0/255, frames 30, 35, ...
+    OUTDIR/meta/gt_disparity/VIDEO/frame_%05d.png       uint16 round(256·d), 0 = none, every frame
+
+``calib.yml`` is an OpenCV FileStorage YAML with the keys of :mod:`bvs.calib.calibfile`
+(``image_size``, ``camera_matrix_1``, ..., ``Q``, ``valid_roi_1/2``, ``rms``, ``fisheye``)
+plus the simple keys ``fx, fy, cx, cy, baseline, image_width, image_height`` of the
+rectified left camera.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import BVSError
+from .camera import Rig
+from .frame import _rig, render_frame
+from .scenes import SCENES, resolve_name
+
+
+def _skew(t: np.ndarray) -> np.ndarray:
+    x, y, z = np.asarray(t, float).ravel()
+    return np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+
+
+def write_calibration(path: str | os.PathLike, rig: Rig) -> None:
+    """Write the rig's true calibration as ``calib.yml`` (CalibrationCV format + simple keys).
+
+    ``E = [T]x R`` and ``F = K2^-T E K1^-1``; ``rms = 0`` for a synthetic rig.
+    """
+    from ..calib.calibfile import StereoCalibration, save_calibration
+
+    E = _skew(rig.T) @ rig.R
+    F = np.linalg.inv(rig.K2).T @ E @ np.linalg.inv(rig.K1)
+    calib = StereoCalibration(
+        image_size=tuple(rig.size), camera_matrix_1=rig.K1, dist_coeffs_1=rig.D1,
+        camera_matrix_2=rig.K2, dist_coeffs_2=rig.D2, R=rig.R, T=rig.T.reshape(3, 1), E=E, F=F,
+        R1=rig.R1, R2=rig.R2, P1=rig.P1, P2=rig.P2, Q=rig.Q, valid_roi_1=tuple(rig.roi1),
+        valid_roi_2=tuple(rig.roi2), rms=0.0, fisheye=False)
+    save_calibration(path, calib)
+    fs = cv2.FileStorage(os.fspath(path), cv2.FILE_STORAGE_APPEND)
+    try:
+        fs.write("fx", float(rig.P1[0, 0]))
+        fs.write("fy", float(rig.P1[1, 1]))
+        fs.write("cx", float(rig.P1[0, 2]))
+        fs.write("cy", float(rig.P1[1, 2]))
+        fs.write("baseline", float(rig.baseline))
+        fs.write("image_width", int(rig.size[0]))
+        fs.write("image_height", int(rig.size[1]))
+        fs.write("raw", int(rig.raw))
+    finally:
+        fs.release()
+
+
+def disparity_png(d: np.ndarray) -> np.ndarray:
+    """Disparity to uint16 ``round(256·d)``, 0 where there is none (``d <= 0``).
+
+    Examples
+    --------
+    >>> disparity_png(np.array([[0.0, 1.5, 300.0]])).tolist()
+    [[0, 384, 65535]]
+    """
+    v = np.rint(np.asarray(d, np.float64) * 256.0)
+    v[~(np.asarray(d) > 0)] = 0
+    return np.clip(v, 0, 65535).astype(np.uint16)
+
+
+def _imwrite(path: Path, img: np.ndarray) -> None:
+    if not cv2.imwrite(str(path), img, [cv2.IMWRITE_PNG_COMPRESSION, 3]):
+        raise BVSError(f"{path}: cannot write image")
+
+
+def parse_videos(videos) -> list[str]:
+    """Folder names from ``None``/``"all"``, a comma-separated string or a list of names."""
+    if videos is None or videos == "all" or videos == ["all"]:
+        return list(SCENES)
+    if isinstance(videos, str):
+        videos = [v for v in videos.split(",") if v.strip()]
+    out = []
+    for v in videos:
+        if v.strip().lower() == "all":
+            out.extend(n for n in SCENES if n not in out)
+            continue
+        try:
+            n = resolve_name(v)
+        except KeyError:
+            raise BVSError(f"unknown synthetic video '{v}' (known: {', '.join(SCENES)})") from None
+        if n not in out:
+            out.append(n)
+    return out
+
+
+def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: float = 0.5,
+             seed: int = 0, raw: bool = False, *, label_start: int = 30, label_step: int = 5,
+             progress: bool = True) -> list[str]:
+    """Render synthetic walks into ``outdir`` in the thesis dataset layout.
+
+    Parameters
+    ----------
+    outdir : path
+        Dataset directory (created).
+    videos : None, "all", str or list of str
+        Folder or display names (comma-separated in a string); ``None``/``"all"`` = all 20.
+    frames : int
+        Frames per video (15 frames/s).
+    scale : float
+        1 → 1028x768 (``fx = 800``), 0.5 → 514x384.
+    seed : int
+        Same seed, same bytes.
+    raw : bool
+        Write unrectified, distorted views (ground truth stays rectified).
+    label_start, label_step : int
+        Labelled frames are ``label_start, label_start + label_step, ...`` (thesis 4.2.2).
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    list of str
+        The video folder names written.
+    """
+    if frames < 1:
+        raise BVSError(f"--frames must be at least 1, got {frames}")
+    if not 0.05 <= scale <= 4:
+        raise BVSError(f"--scale must be in [0.05, 4], got {scale}")
+    names = parse_videos(videos)
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    rig = _rig(float(scale), bool(raw))
+    write_calibration(out / "calib.yml", rig)
+    (out / "videos.txt").write_text("".join(f"{n}\n" for n in names))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(names) * frames, unit="frame", desc="bvs sim")
+    try:
+        for name in names:
+            img = out / "img" / name
+            sec = out / "meta" / "section" / name
+            gtd = out / "meta" / "gt_disparity" / name
+            for d in (img, sec, gtd):
+                d.mkdir(parents=True, exist_ok=True)
+            for k in range(frames):
+                f = render_frame(name, k, scale=scale, seed=seed, raw=raw)
+                _imwrite(img / f"frame_{k:05d}.png", f.left)
+                _imwrite(img / f"frame_{k:05d}R.png", f.right)
+                _imwrite(gtd / f"frame_{k:05d}.png", disparity_png(f.disparity))
+                if k >= label_start and (k - label_start) % label_step == 0:
+                    _imwrite(sec / f"frame_{k:05d}.png", f.label)
+                if bar is not None:
+                    bar.set_postfix_str(name)
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return names
