@@ -147,3 +147,45 @@ def test_label_frame_end_to_end(browser, tmp_path):
     finally:
         page.close()
         srv.shutdown()
+
+
+def test_full_size_frame_scaled_down(browser, tmp_path):
+    """A 1028x768 frame (thesis resolution) is shown smaller than 1:1; clicks still land on the
+    intended pixels (within the display's pixel pitch) and the mask matches the saved polygons."""
+    h, w = 768, 1028
+    d = tmp_path / "img" / "walk"
+    d.mkdir(parents=True)
+    img = np.tile(np.linspace(40, 220, w, dtype=np.uint8), (h, 1))
+    cv2.imwrite(str(d / "frame_00030.png"), img)
+    srv = serve(tmp_path, port=0)
+    page = browser.new_page(viewport={"width": 1000, "height": 640})
+    try:
+        page.goto(srv.url)
+        page.wait_for_selector("#app[data-state=ready]", timeout=10000)
+        box = page.locator("#canvas").bounding_box()
+        k = box["width"] / w
+        assert k < 1 and abs(box["height"] / h - k) < 0.01
+        intended = [[100, 767], [100, 400], [500, 300], [900, 400], [900, 767]]
+        island = [[20, 20], [200, 20], [200, 150]]
+        for poly in (intended, island):
+            for x, y in poly:
+                py = box["y"] + (y + 0.5) * k
+                if y == h - 1:     # click 15 px below the image: snaps to the bottom row
+                    py = box["y"] + box["height"] + 15
+                page.mouse.click(box["x"] + (x + 0.5) * k, py)
+            page.keyboard.press("Enter")
+        page.keyboard.press("Control+s")
+        page.wait_for_selector("#app[data-state=saved]", timeout=10000)
+        mpath = tmp_path / "meta/section/walk/frame_00030.png"
+        doc = json.loads(mpath.with_suffix(".json").read_text())
+        got = [p["points"] for p in doc["polygons"]]
+        tol = 1 / k + 1
+        for g, want in zip(got, (intended, island), strict=True):
+            assert np.abs(np.array(g) - np.array(want)).max() <= tol
+        assert got[0][0][1] == got[0][-1][1] == h - 1
+        mask = cv2.imread(str(mpath), cv2.IMREAD_UNCHANGED)
+        np.testing.assert_array_equal(mask, label_mask((h, w), doc["polygons"]))
+        assert mask[760, 500] == 255 and not mask[:200].any()   # island dropped
+    finally:
+        page.close()
+        srv.shutdown()

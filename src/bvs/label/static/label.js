@@ -52,7 +52,7 @@
   function layout() {
     if (!S.info) return;
     const st = $("stage"), dpr = window.devicePixelRatio || 1;
-    const aw = Math.max(50, st.clientWidth - 16), ah = Math.max(50, st.clientHeight - 16);
+    const aw = Math.max(50, st.clientWidth - 88), ah = Math.max(50, st.clientHeight - 88);
     const k = Math.min(aw / S.info.width, ah / S.info.height);
     const cssW = Math.floor(S.info.width * k), cssH = Math.floor(S.info.height * k);
     canvas.style.width = cssW + "px"; canvas.style.height = cssH + "px";
@@ -255,8 +255,16 @@
   }
 
   // ---- events -----------------------------------------------------------------------
-  canvas.addEventListener("click", (ev) => {
-    if (!S.info) return;
+  // Clicks up to MARGIN css px outside the image snap to its border, so vertices on the
+  // bottom row (where an accessible section must start) are easy to place.
+  const MARGIN = 40, stage = $("stage");
+  function inReach(ev) {
+    const r = canvas.getBoundingClientRect();
+    return ev.clientX >= r.left - MARGIN && ev.clientX <= r.right + MARGIN &&
+      ev.clientY >= r.top - MARGIN && ev.clientY <= r.bottom + MARGIN;
+  }
+  stage.addEventListener("click", (ev) => {
+    if (!S.info || !inReach(ev)) return;
     const p = toPixel(ev);
     if (S.current.length >= 3) {
       const a = S.current[0], s = scale();
@@ -267,9 +275,17 @@
     S.current.push(p);
     touch();
   });
-  canvas.addEventListener("contextmenu", (ev) => { ev.preventDefault(); if (S.current.length) closePolygon(); });
-  canvas.addEventListener("mousemove", (ev) => { if (S.info) { S.mouse = toPixel(ev); if (S.current.length) draw(); } });
-  canvas.addEventListener("mouseleave", () => { S.mouse = null; draw(); });
+  stage.addEventListener("contextmenu", (ev) => {
+    if (!inReach(ev)) return;
+    ev.preventDefault();
+    if (S.current.length) closePolygon();
+  });
+  stage.addEventListener("mousemove", (ev) => {
+    if (!S.info) return;
+    S.mouse = inReach(ev) ? toPixel(ev) : null;
+    if (S.current.length) draw();
+  });
+  stage.addEventListener("mouseleave", () => { S.mouse = null; draw(); });
   window.addEventListener("resize", layout);
   window.addEventListener("beforeunload", (ev) => { if (S.dirty) { ev.preventDefault(); ev.returnValue = ""; } });
 
