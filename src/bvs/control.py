@@ -203,10 +203,11 @@ class Control:
     def request_shutdown(self, by: str = "client") -> None:
         """Start the SHUTDOWN drain (a no-op while one is running)."""
         if self._shutdown_drain is None:
-            busy = sum(1 for p in self.pools.values() if p.modules)
-            self._shutdown_drain = max(1, busy)
-            log.info("shutdown requested by %s: draining %d more round(s)", by,
-                     self._shutdown_drain)
+            busy = max(1, sum(1 for p in self.pools.values() if p.modules))
+            # Counted down at the end of every round, this one included: so the
+            # system runs `busy` further rounds after the one that asked.
+            self._shutdown_drain = busy + 1
+            log.info("shutdown requested by %s: draining %d more round(s)", by, busy)
 
     def _pool_loop(self, pool: Pool, round_no: int) -> None:
         cond = self._cond
