@@ -1,0 +1,16 @@
+"""ELAS stereo matching in Python + numba (Geiger, Roser & Urtasun, ACCV 2010).
+
+``match(left, right, params=None, **overrides) -> (D1, D2)`` computes the left and
+right disparity maps of a rectified grey pair; ``Params`` holds the 23 parameters with
+the presets ``Params.robotics()``, ``Params.middlebury()`` and ``Params.thesis()``.
+
+The stages live in one module each: :mod:`.descriptor`, :mod:`.support`,
+:mod:`.triangulation`, :mod:`.grid`, :mod:`.dense`, :mod:`.postprocess`.
+Hot loops are compiled with ``numba.njit(nogil=True, cache=True)``, so calls from
+several threads run in parallel and the compiled code is cached on disk.
+"""
+
+from .match import match, resolve_params
+from .params import PARAM_NAMES, Params
+
+__all__ = ["PARAM_NAMES", "Params", "match", "resolve_params"]

@@ -1,0 +1,138 @@
+"""Stage 9: dense matching with the triangulation prior (Geiger et al. 2010, sec. 3.2-3.3).
+
+Every pixel inside a triangle takes the disparity that minimises
+
+    E(d) = SAD(f_l(u, v), f_r(u - d, v)) + prior(|d - mu(u, v)|),
+    prior(delta) = (-log(gamma + exp(-delta^2 / (2 sigma^2))) + log(gamma)) / beta,
+
+over the plane candidates ``|d - mu| <= max(ceil(sigma*sradius), 2)`` (prior added) and
+the grid-vector candidates of the pixel's cell (no prior, i.e. prior(inf) = 0). This is
+the paper's energy (eq. 6) divided by beta with its constant removed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+#: planes steeper than this in u or v get no prior candidates
+MAX_SLOPE = 0.7
+PLANE_ROUND = 0.0
+
+
+@nb.njit(nogil=True, cache=True)
+def rasterize(verts, triangles, width, height):
+    """Index of the triangle that covers each pixel (-1: none; later triangles win)."""
+    out = np.full((height, width), -1, np.int32)
+    for t in range(triangles.shape[0]):
+        u0 = verts[triangles[t, 0], 0]
+        v0 = verts[triangles[t, 0], 1]
+        u1 = verts[triangles[t, 1], 0]
+        v1 = verts[triangles[t, 1], 1]
+        u2 = verts[triangles[t, 2], 0]
+        v2 = verts[triangles[t, 2], 1]
+        ua = max(0, int(math.ceil(min(u0, min(u1, u2)))))
+        ub = min(width - 1, int(math.ceil(max(u0, max(u1, u2)))) - 1)
+        for u in range(ua, ub + 1):
+            lo = 1e30
+            hi = -1e30
+            for e in range(3):
+                if e == 0:
+                    pa, qa, pb, qb = u0, v0, u1, v1
+                elif e == 1:
+                    pa, qa, pb, qb = u1, v1, u2, v2
+                else:
+                    pa, qa, pb, qb = u2, v2, u0, v0
+                if pa == pb:
+                    if u == pa:
+                        lo = min(lo, min(qa, qb))
+                        hi = max(hi, max(qa, qb))
+                elif min(pa, pb) <= u <= max(pa, pb):
+                    q = qa + (qb - qa) * (u - pa) / (pb - pa)
+                    lo = min(lo, q)
+                    hi = max(hi, q)
+            va = max(0, int(math.ceil(lo - 1e-9)))
+            vb = min(height - 1, int(math.ceil(hi - 1e-9)) - 1)
+            for v in range(va, vb + 1):
+                out[v, u] = t
+    return out
+
+
+@nb.njit(nogil=True, cache=True, inline="always")
+def _sad16(a, b):
+    s = 0
+    for k in range(16):
+        s += abs(np.int32(a[k]) - np.int32(b[k]))
+    return s
+
+
+@nb.njit(nogil=True, cache=True, parallel=True)
+def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, dmax, radius,
+           beta, gamma, sigma, match_texture, sub):
+    h, w, _ = src.shape
+    oh = h // sub
+    ow = w // sub
+    out = np.full((oh, ow), -10.0, np.float32)
+    steep = np.empty(planes.shape[0], np.bool_)
+    for t in range(planes.shape[0]):
+        steep[t] = abs(planes[t, 0]) >= MAX_SLOPE or abs(planes[t, 1]) >= MAX_SLOPE
+    two_s2 = 2.0 * sigma * sigma
+    log_g = math.log(gamma)
+    for ov in nb.prange(oh):
+        v = ov * sub
+        for ou in range(ow):
+            u = ou * sub
+            t = tri[v, u]
+            if t < 0:
+                continue
+            if match_texture > 0 and tex[v, u] < match_texture:
+                continue
+            a = src[v, u]
+            best = 1e30
+            bd = -1
+            cell = (v // grid_size) * gw + u // grid_size
+            for k in range(counts[cell]):
+                d = cand[cell, k]
+                ut = u + sign * d
+                if ut < 0 or ut >= w:
+                    continue
+                c = np.float64(_sad16(a, dst[v, ut]))
+                if c < best:
+                    best = c
+                    bd = d
+            if not steep[t]:
+                mu = planes[t, 0] * u + planes[t, 1] * v + planes[t, 2]
+                dp = int(mu + PLANE_ROUND)
+                lo = max(dmin, dp - int(radius))
+                hi = min(dmax, dp + int(radius))
+                for d in range(lo, hi + 1):
+                    ut = u + sign * d
+                    if ut < 0 or ut >= w:
+                        continue
+                    delta = d - dp
+                    prior = (log_g - math.log(gamma + math.exp(-delta * delta / two_s2))) / beta
+                    c = _sad16(a, dst[v, ut]) + prior
+                    if c < best:
+                        best = c
+                        bd = d
+            if bd >= 0:
+                out[ov, ou] = bd
+    return out
+
+
+def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, cand, counts, gw, params,
+                right: bool = False) -> np.ndarray:
+    """Dense disparity map of one image (left, or right with ``right=True``).
+
+    ``tri_map`` gives each pixel's triangle, ``plane_abc`` each triangle's plane in this
+    image's coordinates. With ``subsampling`` only every second pixel and row is matched.
+    Pixels outside every triangle, or with texture below ``match_texture``, are -10.
+    """
+    radius = max(math.ceil(params.sigma * params.sradius), 2)
+    sub = 2 if params.subsampling else 1
+    return _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float64),
+                  cand, counts, gw, params.grid_size, 1 if right else -1, params.disp_min,
+                  params.disp_max, float(radius), params.beta, params.gamma, params.sigma,
+                  params.match_texture, sub)

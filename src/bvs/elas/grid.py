@@ -1,0 +1,67 @@
+"""Stage 8: the grid vector of disparity candidates (Geiger et al. 2010, sec. 3.3)."""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(nogil=True, cache=True)
+def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
+    gw = (width + grid_size - 1) // grid_size
+    gh = (height + grid_size - 1) // grid_size
+    nd = dmax - dmin + 1
+    have = np.zeros((gh, gw, nd), np.bool_)
+    for i in range(us.shape[0]):
+        u = us[i]
+        v = vs[i]
+        if u < 0 or u >= width or v < 0 or v >= height:
+            continue
+        gu = u // grid_size
+        gv = v // grid_size
+        for d in range(ds[i] - 1, ds[i] + 2):
+            if dmin <= d <= dmax:
+                have[gv, gu, d - dmin] = True
+    dil = np.zeros((gh, gw, nd), np.bool_)
+    for gv in range(gh):
+        for gu in range(gw):
+            for jv in range(max(0, gv - 1), min(gh, gv + 2)):
+                for ju in range(max(0, gu - 1), min(gw, gu + 2)):
+                    for k in range(nd):
+                        if have[jv, ju, k]:
+                            dil[gv, gu, k] = True
+    counts = np.zeros(gh * gw, np.int32)
+    for gv in range(gh):
+        for gu in range(gw):
+            n = 0
+            for k in range(nd):
+                if dil[gv, gu, k]:
+                    n += 1
+            counts[gv * gw + gu] = n
+    cand = np.zeros((gh * gw, max(1, counts.max())), np.int32)
+    for gv in range(gh):
+        for gu in range(gw):
+            n = 0
+            for k in range(nd):
+                if dil[gv, gu, k]:
+                    cand[gv * gw + gu, n] = k + dmin
+                    n += 1
+    return cand, counts, gw
+
+
+def grid_vector(points: np.ndarray, width: int, height: int, params, right: bool = False):
+    """Disparity candidates of every ``grid_size`` x ``grid_size`` cell.
+
+    Each cell collects ``{d-1, d, d+1}`` over the support points inside it (clipped to
+    ``[disp_min, disp_max]``); the sets are then dilated over the 3x3 neighbouring cells.
+
+    Returns
+    -------
+    cand : (cells, K) int32 array, the candidates of cell ``gv*gw + gu`` ascending
+    counts : (cells,) int32 array, how many entries of each row of ``cand`` are used
+    gw : int, number of cells per row
+    """
+    us = points[:, 0] - (points[:, 2] if right else 0)
+    return _grid(np.ascontiguousarray(us, np.int64), np.ascontiguousarray(points[:, 1], np.int64),
+                 np.ascontiguousarray(points[:, 2], np.int64), width, height,
+                 params.grid_size, params.disp_min, params.disp_max)

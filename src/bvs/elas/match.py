@@ -1,0 +1,152 @@
+"""The ELAS pipeline: stages 1-15 of reference/elas.md in order."""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+
+import numpy as np
+
+from . import dense, grid, postprocess, support, triangulation
+from .descriptor import descriptor, texture
+from .params import Params
+
+
+def _check(left, right):
+    for name, img in (("left", left), ("right", right)):
+        if not isinstance(img, np.ndarray):
+            raise ValueError(f"ELAS {name} image must be a numpy array, got {type(img).__name__}")
+        if img.ndim != 2:
+            raise ValueError(f"ELAS {name} image must be 2-D grey, got shape {img.shape}")
+        if img.dtype != np.uint8:
+            raise ValueError(f"ELAS {name} image must be uint8, got {img.dtype}")
+    if left.shape != right.shape:
+        raise ValueError(f"ELAS images differ in shape: left {left.shape}, right {right.shape}")
+    if min(left.shape) < 16:
+        raise ValueError(f"ELAS images must be at least 16x16 pixels, got {left.shape}")
+
+
+def resolve_params(params: Params | str | None = None, **overrides) -> Params:
+    """``params`` (a Params, a preset name or None = ROBOTICS) with ``overrides`` applied."""
+    if params is None:
+        params = Params.robotics()
+    elif isinstance(params, str):
+        params = Params.preset(params)
+    elif not isinstance(params, Params):
+        raise ValueError(f"params must be an elas.Params or a preset name, got {params!r}")
+    return params.replace(**overrides) if overrides else params
+
+
+class _Timer:
+    def __init__(self, store):
+        self.store = store
+
+    @contextmanager
+    def __call__(self, name):
+        t0 = time.perf_counter()
+        yield
+        if self.store is not None:
+            self.store[name] = self.store.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
+
+
+def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = None,
+          timings: dict | None = None, **overrides) -> tuple[np.ndarray, np.ndarray]:
+    """ELAS disparity maps of a rectified grey stereo pair.
+
+    Implements Geiger, Roser & Urtasun, "Efficient Large-Scale Stereo Matching",
+    ACCV 2010: robust support points (sec. 3.1) are triangulated into a piecewise planar
+    prior, then every pixel takes the disparity that minimises descriptor SAD plus the
+    prior's negative log-likelihood over the plane and grid-vector candidates (sec. 3.2,
+    eq. 6), followed by the post-processing of the reference implementation
+    (left/right check, speckle removal, gap interpolation, adaptive mean / median).
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 arrays
+        Rectified grey images; a left pixel (u, v) is at (u - d, v) in the right one.
+    params : Params, preset name ("robotics", "middlebury", "thesis") or None (ROBOTICS)
+    timings : dict, optional
+        Filled with the milliseconds spent per stage.
+    **overrides
+        Parameters to change, by name (e.g. ``disp_max=128``).
+
+    Returns
+    -------
+    D1, D2 : float32 arrays
+        Left and right disparity maps, -10 where invalid; (H//2, W//2) with
+        ``subsampling``.
+
+    Raises
+    ------
+    ValueError
+        If the images are not 2-D uint8 arrays of the same shape, or a parameter is unknown.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> right = rng.integers(0, 256, (60, 80), dtype=np.uint8)
+    >>> left = np.roll(right, 4, axis=1)          # every pixel moves 4 px
+    >>> d1, d2 = match(left, right, disp_max=16)
+    >>> d1.dtype, d1.shape
+    (dtype('float32'), (60, 80))
+    >>> bool(np.median(d1[d1 >= 0]) == 4)
+    True
+    """
+    _check(left, right)
+    p = resolve_params(params, **overrides)
+    t = _Timer(timings)
+    h, w = left.shape
+    with t("descriptor"):
+        desc_l = descriptor(left)
+        desc_r = descriptor(right)
+        tex_l = texture(desc_l)
+        tex_r = texture(desc_r)
+    with t("support points"):
+        g = support.candidate_grid(desc_l, desc_r, tex_l, tex_r, p)
+        g = support.remove_inconsistent(g, p)
+        g = support.remove_redundant(g, p)
+        pts = support.grid_to_points(g, p.candidate_stepsize)
+        if p.add_corners:
+            pts = support.add_corners(pts, w, h)
+    sub = 2 if p.subsampling else 1
+    empty = np.full((h // sub, w // sub), -10.0, np.float32)
+    if len(pts) < 3:
+        return empty, empty.copy()
+    maps = []
+    for right_side in (False, True):
+        with t("triangulation"):
+            tris = triangulation.triangulate(pts, right_side)
+        if len(tris) == 0:
+            return empty, empty.copy()
+        with t("planes"):
+            abc = triangulation.planes(pts, tris, right_side)
+        with t("grid vector"):
+            cand, counts, gw = grid.grid_vector(pts, w, h, p, right_side)
+        with t("dense matching"):
+            tri_map = dense.rasterize(triangulation.uv(pts, right_side), tris, w, h)
+            if right_side:
+                maps.append(dense.dense_match(desc_r, desc_l, tex_r, tri_map, abc, cand, counts,
+                                              gw, p, right=True))
+            else:
+                maps.append(dense.dense_match(desc_l, desc_r, tex_l, tri_map, abc, cand, counts,
+                                              gw, p))
+    d1, d2 = maps
+    with t("left/right check"):
+        d1, d2 = postprocess.left_right_check(d1, d2, p.lr_threshold, p.subsampling)
+    out = []
+    for i, d in enumerate((d1, d2)):
+        if i == 1 and p.postprocess_only_left:
+            out.append(d)
+            continue
+        with t("speckle removal"):
+            d = postprocess.remove_speckles(d, p.speckle_sim_threshold, p.speckle_size)
+        with t("gap interpolation"):
+            d = postprocess.interpolate_gaps(d, p.ipol_gap_width, p.add_corners)
+        if p.filter_adaptive_mean:
+            with t("adaptive mean"):
+                d = postprocess.adaptive_mean(d)
+        if p.filter_median:
+            with t("median"):
+                d = postprocess.median(d)
+        out.append(d)
+    return out[0], out[1]

@@ -1,0 +1,223 @@
+"""Stages 2-5: sparse support points (Geiger et al. 2010, sec. 3.1; reference/elas.md).
+
+Candidates lie on a regular grid. Each is matched along its row with a 4-point
+"diagonal" descriptor (the descriptors at (u +- 2, v +- 2), 64 bytes), kept only when the
+match is unique and left/right consistent, then filtered for consistency with its
+neighbours and for redundancy.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+#: the four diagonal sample offsets (du, dv) of a support-point descriptor
+DIAGONALS = ((-2, -2), (2, -2), (-2, 2), (2, 2))
+_HUGE = np.int32(2**30)
+
+
+@nb.njit(nogil=True, cache=True, parallel=True)
+def _rows64(desc, step, nv):
+    """For each candidate row v = iv*step: the 64-byte diagonal descriptor of every u."""
+    h, w, _ = desc.shape
+    out = np.zeros((nv, w, 64), np.uint8)
+    for iv in nb.prange(1, nv):
+        v = iv * step
+        if v - 2 < 0 or v + 2 > h - 1:
+            continue
+        for u in range(2, w - 2):
+            o = out[iv, u]
+            for k in range(16):
+                o[k] = desc[v - 2, u - 2, k]
+                o[16 + k] = desc[v - 2, u + 2, k]
+                o[32 + k] = desc[v + 2, u - 2, k]
+                o[48 + k] = desc[v + 2, u + 2, k]
+    return out
+
+
+@nb.njit(nogil=True, cache=True, inline="always")
+def _sad64(a, b):
+    s = 0
+    for k in range(64):
+        s += abs(np.int32(a[k]) - np.int32(b[k]))
+    return s
+
+
+@nb.njit(nogil=True, cache=True)
+def _unique_match(src, dst, u, sign, dmin, dmax, threshold):
+    """Best disparity of ``src[u]`` against ``dst[u + sign*d]``, or -1 when not unique.
+
+    Needs at least 10 disparities whose target lies inside the image. Unique means
+    best < threshold * second-best (second-best over all other disparities).
+    """
+    w = src.shape[0]
+    min1 = _HUGE
+    min2 = _HUGE
+    best = -1
+    nvalid = 0
+    a = src[u]
+    for d in range(dmin, dmax + 1):
+        ut = u + sign * d
+        if ut < 2 or ut > w - 3:
+            continue
+        nvalid += 1
+        c = _sad64(a, dst[ut])
+        if c < min1:
+            min2 = min1
+            min1 = c
+            best = d
+        elif c < min2:
+            min2 = c
+    if nvalid < 10:
+        return -1
+    if min1 < threshold * min2:
+        return best
+    return -1
+
+
+@nb.njit(nogil=True, cache=True, parallel=True)
+def _candidates(l64, r64, tex_l, tex_r, step, nu, nv, dmin, dmax, threshold, min_texture,
+                lr_threshold):
+    h, w = tex_l.shape
+    grid = np.full((nv, nu), -1, np.int32)
+    for iv in nb.prange(1, nv):
+        v = iv * step
+        if v - 2 < 3 or v + 2 > h - 4:
+            continue
+        for iu in range(1, nu):
+            u = iu * step
+            if u - 2 < 3 or u + 2 > w - 4:
+                continue
+            if tex_l[v, u] < min_texture:
+                continue
+            d = _unique_match(l64[iv], r64[iv], u, -1, dmin, dmax, threshold)
+            if d < 0:
+                continue
+            ur = u - d
+            if tex_r[v, ur] < min_texture:
+                continue
+            dr = _unique_match(r64[iv], l64[iv], ur, 1, dmin, dmax, threshold)
+            if dr >= 0 and abs(d - dr) <= lr_threshold:
+                grid[iv, iu] = d
+    return grid
+
+
+def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
+    """Stage 2: the disparity of every support candidate, -1 where none is accepted.
+
+    Cell ``(iv, iu)`` stands for pixel ``(iu*step, iv*step)``. Its cost at disparity
+    d is ``sum over the 4 diagonals of SAD(desc_l(u+du, v+dv), desc_r(u+du-d, v+dv))``.
+    A match is kept when its texture is at least ``support_texture`` in both images, it
+    is unique (``best < support_threshold * second_best``) and matching back from the
+    right image agrees within ``lr_threshold``.
+    """
+    step = params.candidate_stepsize
+    h, w = tex_l.shape
+    nu, nv = w // step, h // step
+    l64 = _rows64(desc_l, step, nv)
+    r64 = _rows64(desc_r, step, nv)
+    return _candidates(l64, r64, tex_l, tex_r, step, nu, nv, params.disp_min,
+                       params.disp_max, params.support_threshold, params.support_texture,
+                       params.lr_threshold)
+
+
+@nb.njit(nogil=True, cache=True)
+def _remove_inconsistent(grid, window, threshold, min_support):
+    nv, nu = grid.shape
+    out = grid.copy()
+    for iv in range(nv):
+        for iu in range(nu):
+            d = grid[iv, iu]
+            if d < 0:
+                continue
+            count = 0
+            for jv in range(max(0, iv - window), min(nv, iv + window + 1)):
+                for ju in range(max(0, iu - window), min(nu, iu + window + 1)):
+                    e = grid[jv, ju]
+                    if e >= 0 and abs(d - e) <= threshold:
+                        count += 1
+            if count < min_support:
+                out[iv, iu] = -1
+    return out
+
+
+def remove_inconsistent(grid: np.ndarray, params) -> np.ndarray:
+    """Stage 3: drop support points with too few consistent neighbours.
+
+    A point survives when at least ``incon_min_support`` valid points in the
+    ``(2*incon_window_size+1)^2`` cell neighbourhood (itself included) lie within
+    ``incon_threshold`` of its disparity.
+    """
+    return _remove_inconsistent(np.ascontiguousarray(grid, np.int32), params.incon_window_size,
+                                params.incon_threshold, params.incon_min_support)
+
+
+@nb.njit(nogil=True, cache=True)
+def _remove_redundant(grid, window, threshold):
+    nv, nu = grid.shape
+    g = grid.copy()
+    for pass_ in range(2):
+        for a in range(nu if pass_ == 0 else nv):
+            for b in range(nv if pass_ == 0 else nu):
+                iv = b if pass_ == 0 else a
+                iu = a if pass_ == 0 else b
+                d = g[iv, iu]
+                if d < 0:
+                    continue
+                before = False
+                after = False
+                for k in range(1, window + 1):
+                    if pass_ == 0:
+                        if iv - k >= 0:
+                            e = g[iv - k, iu]
+                            if e >= 0 and abs(e - d) <= threshold:
+                                before = True
+                        if iv + k < nv:
+                            e = g[iv + k, iu]
+                            if e >= 0 and abs(e - d) <= threshold:
+                                after = True
+                    else:
+                        if iu - k >= 0:
+                            e = g[iv, iu - k]
+                            if e >= 0 and abs(e - d) <= threshold:
+                                before = True
+                        if iu + k < nu:
+                            e = g[iv, iu + k]
+                            if e >= 0 and abs(e - d) <= threshold:
+                                after = True
+                if before and after:
+                    g[iv, iu] = -1
+    return g
+
+
+def remove_redundant(grid: np.ndarray, params) -> np.ndarray:
+    """Stage 4: drop points that lie between two similar ones.
+
+    Scanning columns first, then rows, a point is removed in place when on both sides,
+    within ``incon_window_size`` cells, there is a point whose disparity differs by at
+    most 1: the triangulation interpolates it anyway.
+    """
+    return _remove_redundant(np.ascontiguousarray(grid, np.int32), params.incon_window_size, 1)
+
+
+def grid_to_points(grid: np.ndarray, step: int) -> np.ndarray:
+    """The valid cells of a candidate grid as an (N, 3) int32 array of (u, v, d)."""
+    iv, iu = np.nonzero(grid >= 0)
+    return np.stack([iu * step, iv * step, grid[iv, iu]], axis=1).astype(np.int32)
+
+
+def add_corners(points: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Stage 5: support points at the 4 image corners and the 4 right-image corners.
+
+    Each corner copies the disparity of the nearest support point (Euclidean). The
+    right-image corner ``(u, v)`` is added in left coordinates as ``(u + d, v)``.
+    """
+    if len(points) == 0:
+        return points
+    extra = []
+    for u, v in ((0, 0), (0, height - 1), (width - 1, 0), (width - 1, height - 1)):
+        dist = (points[:, 0] - u) ** 2 + (points[:, 1] - v) ** 2
+        d = int(points[np.argmin(dist), 2])
+        extra.append((u, v, d))
+        extra.append((u + d, v, d))
+    return np.concatenate([points, np.array(extra, np.int32)])
