@@ -61,6 +61,9 @@ def write_calibration(path: str | os.PathLike, rig: Rig) -> None:
         fs.write("raw", int(rig.raw))
     finally:
         fs.release()
+    # FILE_STORAGE_APPEND starts a second YAML document; merge it into one
+    text = Path(path).read_text()
+    Path(path).write_text(text.replace("\n...\n---\n", "\n", 1))
 
 
 def disparity_png(d: np.ndarray) -> np.ndarray:
@@ -159,7 +162,8 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: fl
                 if k >= label_start and (k - label_start) % label_step == 0:
                     _imwrite(sec / f"frame_{k:05d}.png", f.label)
                 if bar is not None:
-                    bar.set_postfix_str(name)
+                    if k == 0:
+                        bar.set_postfix_str(name, refresh=False)
                     bar.update(1)
     finally:
         if bar is not None:

@@ -1,0 +1,40 @@
+"""``bvs sim OUTDIR``: render synthetic stereo walks with exact ground truth."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sim", help="render synthetic stereo walks (thesis dataset layout, exact ground truth)",
+        description="Render procedural stereo walks into OUTDIR in the Flower-Box layout: "
+        "img/VIDEO/frame_%%05d[R].png, meta/section (every 5th frame from 30), "
+        "meta/gt_disparity (uint16, 256*d), videos.txt and calib.yml.")
+    p.add_argument("outdir", metavar="OUTDIR", help="dataset directory to write")
+    p.add_argument("--videos", default="all", metavar="NAMES",
+                   help="comma-separated video names (folder or display names) or 'all' "
+                   "(default); --list shows them")
+    p.add_argument("--frames", type=int, default=90, help="frames per video (15 fps; default 90)")
+    p.add_argument("--scale", type=float, default=0.5,
+                   help="image scale: 1 = 1028x768 (fx 800), 0.5 = 514x384 (default)")
+    p.add_argument("--seed", type=int, default=0, help="seed (same seed, same bytes)")
+    p.add_argument("--raw", action="store_true",
+                   help="render unrectified views with lens distortion and a slightly rotated "
+                   "right camera; calib.yml holds the true calibration")
+    p.add_argument("--list", action="store_true", help="list the videos and exit")
+    p.add_argument("--no-progress", action="store_true", help=argparse.SUPPRESS)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..sim import SCENES, generate
+
+    if args.list:
+        for name, info in SCENES.items():
+            print(f"{name:18s} {info.display:18s} {info.description}")
+        return 0
+    names = generate(args.outdir, videos=args.videos, frames=args.frames, scale=args.scale,
+                     seed=args.seed, raw=args.raw, progress=not args.no_progress)
+    print(f"wrote {len(names)} video(s) x {args.frames} frames to {args.outdir}")
+    return 0

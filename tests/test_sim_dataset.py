@@ -1,0 +1,116 @@
+"""``bvs sim`` output: layout, calibration file, determinism, raw rectification."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from bvs.calib.calibfile import load_calibration, rectify_maps
+from bvs.cli.main import main
+from bvs.errors import BVSError
+from bvs.sim import generate, make_rig, render_frame
+
+
+def _digest(root: Path) -> dict[str, str]:
+    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_cli_writes_the_thesis_layout(tmp_path, capsys):
+    out = tmp_path / "ds"
+    rc = main(["sim", str(out), "--videos", "corridor,Sidewalk 2", "--frames", "37",
+               "--scale", "0.1", "--seed", "2", "--no-progress"])
+    assert rc == 0
+    assert (out / "videos.txt").read_text().split() == ["corridor", "sidewalk_2"]
+    for v in ("corridor", "sidewalk_2"):
+        left = sorted((out / "img" / v).glob("frame_?????.png"))
+        right = sorted((out / "img" / v).glob("frame_?????R.png"))
+        assert len(left) == len(right) == 37
+        labels = sorted(p.name for p in (out / "meta" / "section" / v).iterdir())
+        assert labels == ["frame_00030.png", "frame_00035.png"]
+        gts = sorted((out / "meta" / "gt_disparity" / v).iterdir())
+        assert len(gts) == 37
+        img = cv2.imread(str(left[0]), cv2.IMREAD_UNCHANGED)
+        assert img.dtype == np.uint8 and img.shape == (77, 103)
+        lab = cv2.imread(str(out / "meta" / "section" / v / labels[0]), cv2.IMREAD_UNCHANGED)
+        assert lab.shape == img.shape and set(np.unique(lab)) <= {0, 255}
+        gt = cv2.imread(str(gts[30]), cv2.IMREAD_UNCHANGED)
+        assert gt.dtype == np.uint16 and gt.shape == img.shape
+        f = render_frame(v, 30, scale=0.1, seed=2)
+        np.testing.assert_array_equal(gt, np.rint(f.disparity * 256).astype(np.uint16))
+        assert np.array_equal(lab, f.label)
+    assert "wrote 2 video(s)" in capsys.readouterr().out
+
+
+def test_calibration_file_serves_both_readers(tmp_path):
+    generate(tmp_path, videos=["ridge"], frames=1, scale=0.5, progress=False)
+    calib = load_calibration(tmp_path / "calib.yml")
+    assert calib.image_size == (514, 384)
+    assert calib.focal == pytest.approx(400.0) and calib.baseline == pytest.approx(0.12)
+    np.testing.assert_allclose(calib.R1, np.eye(3))
+    assert calib.P2[0, 3] == pytest.approx(-400 * 0.12)
+    fs = cv2.FileStorage(str(tmp_path / "calib.yml"), cv2.FILE_STORAGE_READ)
+    simple = {k: fs.getNode(k).real() for k in
+              ("fx", "fy", "cx", "cy", "baseline", "image_width", "image_height")}
+    fs.release()
+    assert simple == {"fx": 400.0, "fy": 400.0, "cx": 256.5, "cy": 191.5, "baseline": 0.12,
+                      "image_width": 514, "image_height": 384}
+    assert (tmp_path / "calib.yml").read_text().count("---") == 1  # one YAML document
+    mx, my, _, _ = rectify_maps(calib)
+    xx, yy = np.meshgrid(np.arange(514), np.arange(384))
+    assert np.abs(mx - xx).max() < 1e-3 and np.abs(my - yy).max() < 1e-3  # identity
+
+
+def test_same_seed_gives_same_bytes(tmp_path):
+    kw = dict(videos="street,pan", frames=31, scale=0.1, progress=False)
+    generate(tmp_path / "a", seed=5, **kw)
+    generate(tmp_path / "b", seed=5, **kw)
+    generate(tmp_path / "c", seed=6, **kw)
+    a, b, c = (_digest(tmp_path / x) for x in "abc")
+    assert a == b
+    assert len(a) == 2 * 31 * 3 + 2 * 1 + 2
+    differ = [k for k in a if k.startswith("img/") and a[k] != c[k]]
+    assert len(differ) > 100
+
+
+def test_raw_render_rectified_with_its_calibration_matches_rectified_render(tmp_path):
+    scale = 0.25
+    generate(tmp_path, videos=["sidewalk"], frames=1, scale=scale, raw=True, progress=False)
+    calib = load_calibration(tmp_path / "calib.yml")
+    assert np.abs(calib.dist_coeffs_1).max() > 0.1 and not np.allclose(calib.R, np.eye(3))
+    maps = rectify_maps(calib)
+    f = render_frame("sidewalk", 33, scale=scale, raw=True, rectified=True, photometric=False)
+    assert f.disparity.shape == f.left.shape
+    w, h = calib.image_size
+    errs, raw_errs = [], []
+    for img, direct, (mx, my) in ((f.left, f.rect_left, maps[:2]),
+                                  (f.right, f.rect_right, maps[2:])):
+        rect = cv2.remap(img, mx, my, cv2.INTER_LINEAR).astype(np.float64)
+        valid = (mx > 1) & (mx < w - 2) & (my > 1) & (my < h - 2)
+        valid[:6], valid[-6:], valid[:, :6], valid[:, -6:] = False, False, False, False
+        assert valid.mean() > 0.7
+        errs.append(np.abs(rect - direct)[valid].mean())
+        raw_errs.append(np.abs(img.astype(np.float64) - direct)[valid].mean())
+    assert max(errs) < 3.0, errs          # measured about 2.0 at scale 0.25
+    assert min(raw_errs) > 2.5 * max(errs)  # without rectification it does not match
+    # the written rectified P1/P2 are those of the rig
+    rig = make_rig(scale, raw=True)
+    np.testing.assert_allclose(calib.P1, rig.P1)
+    np.testing.assert_allclose(calib.P2, rig.P2)
+
+
+def test_unknown_video_is_a_user_error(tmp_path, capsys):
+    assert main(["sim", str(tmp_path), "--videos", "moon", "--no-progress"]) == 2
+    assert "unknown synthetic video 'moon'" in capsys.readouterr().err
+    with pytest.raises(BVSError):
+        generate(tmp_path, videos=["alley"], frames=0, progress=False)
+
+
+def test_cli_list(capsys):
+    assert main(["sim", "unused", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 20 and "sidewalk_leveled" in out and "Flower-box" in out
