@@ -151,6 +151,12 @@ class Loader:
         spec = importlib.util.spec_from_file_location(modname, ref.origin)
         if spec is None or spec.loader is None:
             raise LoaderError(f"cannot load {ref.origin}")
+        if reload:
+            # The bytecode cache is validated by mtime (seconds) and size only: an edit
+            # of the same size within the same second would load the stale code.
+            cache = importlib.util.cache_from_source(ref.origin)
+            if os.path.exists(cache):
+                os.remove(cache)
         mod = importlib.util.module_from_spec(spec)
         # Register only after a successful exec: a broken file keeps the old one.
         previous = sys.modules.get(modname)
