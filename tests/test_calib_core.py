@@ -19,34 +19,18 @@ from bvs.calib import (
     save_calibration,
     serpentine_order,
 )
-from bvs.calib.synthetic import Rig, random_board_poses, render_view
+from bvs.calib.synthetic import demo_rig, random_board_poses, render_stereo_shots, render_view
 from bvs.errors import BVSError
 
 W, H = 640, 480
 
 
 def make_rig():
-    K1 = np.array([[520.0, 0, 322], [0, 518, 243], [0, 0, 1]])
-    K2 = np.array([[515.0, 0, 318], [0, 516, 238], [0, 0, 1]])
-    D1 = np.array([-0.12, 0.05, 0.001, -0.0005, 0])
-    D2 = np.array([-0.10, 0.03, -0.0008, 0.0006, 0])
-    R = cv2.Rodrigues(np.array([0.01, -0.03, 0.008]))[0]
-    T = np.array([[-0.12], [0.003], [0.002]])
-    return Rig(K1, D1, K2, D2, R, T, (W, H))
+    return demo_rig((W, H))
 
 
 def render_shots(rig, spec, n, seed=3):
-    tex, A = render_pattern(spec, 1200)
-    poses = random_board_poses(n, spec.size, rig, spec.object_points(), distance=(0.38, 0.62),
-                               rng=np.random.default_rng(seed))
-    rng = np.random.default_rng(seed + 100)
-    shots = []
-    for rv, tv in poses:
-        r2, t2 = rig.pose2(rv, tv)
-        shots.append((render_view(tex, A, rig.K1, rig.D1, rv, tv, rig.size, rng=rng),
-                      render_view(tex, A, rig.K2, rig.D2, r2, t2, rig.size, rng=rng),
-                      (rv, tv)))
-    return shots
+    return render_stereo_shots(rig, spec, n, seed)
 
 
 @pytest.fixture(scope="module")

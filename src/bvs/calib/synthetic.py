@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["Rig", "random_board_poses", "render_view"]
+__all__ = ["Rig", "demo_rig", "random_board_poses", "render_stereo_shots", "render_view"]
 
 
 @dataclass
@@ -66,10 +66,12 @@ def render_view(texture: np.ndarray, A: np.ndarray, K: np.ndarray, D: np.ndarray
 def random_board_poses(n: int, pattern_size: tuple[float, float], rig: Rig,
                        object_points: np.ndarray, distance: tuple[float, float] = (0.45, 0.8),
                        max_tilt_deg: float = 35.0, margin: int = 15,
-                       rng: np.random.Generator | None = None) -> list[tuple[np.ndarray,
-                                                                             np.ndarray]]:
+                       rng: np.random.Generator | None = None,
+                       centres: list[tuple[float, float]] | None = None
+                       ) -> list[tuple[np.ndarray, np.ndarray]]:
     """``n`` board poses ``(rvec, tvec)`` in camera 1 with all points inside both images
-    (``margin`` px from the border), tilted up to ``max_tilt_deg`` about x and y."""
+    (``margin`` px from the border), tilted up to ``max_tilt_deg`` about x and y. The board
+    centre lands on a random pixel, or on ``centres[k]`` (pixels of camera 1) for pose k."""
     rng = rng or np.random.default_rng(1)
     w, h = rig.size
     out = []
@@ -83,7 +85,10 @@ def random_board_poses(n: int, pattern_size: tuple[float, float], rig: Rig,
             @ cv2.Rodrigues(np.array([0, 0, az]))[0]
         z = rng.uniform(*distance)
         # the board centre lands on a random pixel of camera 1
-        px = np.array([rng.uniform(0.1, 0.9) * w, rng.uniform(0.1, 0.9) * h, 1.0])
+        if centres is not None:
+            px = np.array([*centres[len(out)], 1.0])
+        else:
+            px = np.array([rng.uniform(0.1, 0.9) * w, rng.uniform(0.1, 0.9) * h, 1.0])
         ray = np.linalg.inv(rig.K1) @ px
         centre = ray / ray[2] * z
         t = centre - Rb @ np.array([cx, cy, 0.0])
@@ -100,3 +105,40 @@ def random_board_poses(n: int, pattern_size: tuple[float, float], rig: Rig,
         if ok:
             out.append((rvec.ravel(), t.ravel()))
     return out
+
+
+def demo_rig(size: tuple[int, int] = (640, 480)) -> Rig:
+    """A plausible small stereo rig: f ≈ 520 px at 640x480, 12 cm baseline, mild barrel
+    distortion and a slight relative rotation (so rectification is not trivial)."""
+    s = size[0] / 640.0
+    K1 = np.array([[520.0 * s, 0, 322 * s], [0, 518 * s, 243 * s], [0, 0, 1]])
+    K2 = np.array([[515.0 * s, 0, 318 * s], [0, 516 * s, 238 * s], [0, 0, 1]])
+    D1 = np.array([-0.12, 0.05, 0.001, -0.0005, 0])
+    D2 = np.array([-0.10, 0.03, -0.0008, 0.0006, 0])
+    R = cv2.Rodrigues(np.array([0.01, -0.03, 0.008]))[0]
+    T = np.array([[-0.12], [0.003], [0.002]])
+    return Rig(K1, D1, K2, D2, R, T, tuple(size))
+
+
+def render_stereo_shots(rig: Rig, spec, n: int, seed: int = 3,
+                        distance: tuple[float, float] = (0.38, 0.62), noise: float = 2.0,
+                        centres: list[tuple[float, float]] | None = None, max_tilt_deg=35.0
+                        ) -> list[tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]]:
+    """``n`` stereo shots ``(left, right, (rvec, tvec))`` of the pattern ``spec`` (a
+    :class:`~bvs.calib.patterns.PatternSpec`) at random poses fully visible in both cameras."""
+    from .patterns import render_pattern
+
+    tex, A = render_pattern(spec, 1200)
+    poses = random_board_poses(n, spec.size, rig, spec.object_points(), distance=distance,
+                               rng=np.random.default_rng(seed), centres=centres,
+                               max_tilt_deg=max_tilt_deg)
+    if len(poses) < n:
+        raise ValueError(f"found only {len(poses)} of {n} board poses visible in both cameras")
+    rng = np.random.default_rng(seed + 100)
+    shots = []
+    for rv, tv in poses:
+        r2, t2 = rig.pose2(rv, tv)
+        shots.append((render_view(tex, A, rig.K1, rig.D1, rv, tv, rig.size, noise=noise, rng=rng),
+                      render_view(tex, A, rig.K2, rig.D2, r2, t2, rig.size, noise=noise, rng=rng),
+                      (rv, tv)))
+    return shots

@@ -1,0 +1,194 @@
+"""CalibrationCV module: live auto-shot calibration, reuse of the file, saved shots."""
+
+import logging
+
+import cv2
+import numpy as np
+import pytest
+
+import bvs
+from bvs.calib import PatternSpec, StereoCalibration, detect, load_calibration, save_calibration
+from bvs.calib.synthetic import demo_rig, render_stereo_shots
+from bvs.connector import OutputPort
+from bvs.errors import BVSError
+from bvs.modules.CalibrationCV import CalibrationCV
+
+W, H = 640, 480
+SPEC = PatternSpec("chessboard", (9, 6), 0.03)
+
+
+@pytest.fixture(scope="module")
+def shots():
+    return render_stereo_shots(demo_rig((W, H)), SPEC, 10, seed=11)
+
+
+def feeder(mod, n=2):
+    ports = [OutputPort(f"src{i}", np.ndarray) for i in range(n)]
+    for i, p in enumerate(ports, start=1):
+        mod.inputs[f"in{i}"].source = p
+    return ports
+
+
+def make(tmp_path, **kw):
+    opts = dict(pattern="chessboard", gridX=9, gridY=6, gridBlobSize=0.03,
+                directory=str(tmp_path / "cal"), numDetections=8, autoShotDelay=1e-9)
+    opts.update(kw)
+    return CalibrationCV("calib", **opts)
+
+
+def test_live_calibration_saves_and_reuses(tmp_path, shots, caplog):
+    mod = make(tmp_path, saveImages=True)
+    assert {"in1", "in2", "inShot"} <= set(mod.inputs)
+    assert {"out1", "out2", "outPreview"} <= set(mod.outputs)
+    src = feeder(mod)
+    mod.setup()
+    with caplog.at_level(logging.INFO, logger="bvs.calib"):
+        for a, b, _ in shots:
+            src[0].send(a)
+            src[1].send(b)
+            assert mod.execute() == bvs.Status.OK
+            if mod.calib is not None:
+                break
+    assert mod.calib is not None, "calibration did not finish on 10 shots"
+    path = tmp_path / "cal" / "stereoCalibration.yml"
+    assert path.exists()
+    assert len(list((tmp_path / "cal" / "shots").glob("shot_*_1.png"))) == 8
+    assert any("stereo RMS" in r.getMessage() for r in caplog.records)
+    c = load_calibration(path)
+    assert c.rms < 0.5 and abs(c.baseline - 0.12) < 0.0012
+    assert mod.outPreview.value is not None and mod.outPreview.value.shape == (H, W, 3)
+    mod.teardown()
+
+    # a second run reuses the file and rectifies at once
+    again = make(tmp_path)
+    src = feeder(again)
+    again.setup()
+    assert again.calib is not None
+    a, b, _ = shots[-1]
+    src[0].send(a)
+    src[1].send(b)
+    assert again.execute() == bvs.Status.OK
+    ra, rb = again.out1.value, again.out2.value
+    da, db = detect(ra, SPEC), detect(rb, SPEC)
+    assert da is not None and db is not None
+    assert np.abs(da.image_points[:, 1] - db.image_points[:, 1]).max() < 0.5
+
+    # wrong frame size: an error naming the file, not silent garbage
+    src[0].send(cv2.resize(a, (320, 240)))
+    src[1].send(cv2.resize(b, (320, 240)))
+    with pytest.raises(BVSError, match="stereoCalibration.yml.*640x480.*320x240"):
+        again.execute()
+
+
+def test_calibrate_from_saved_shots_then_shutdown(tmp_path, shots):
+    from bvs.calib import save_shot
+
+    d = tmp_path / "myshots"
+    for k, (a, b, _) in enumerate(shots):
+        save_shot(str(d), k, [a, b])
+    mod = make(tmp_path, useSavedImages=True, shotDirectory=str(d))
+    mod.setup()
+    assert mod.execute() == bvs.Status.SHUTDOWN
+    c = load_calibration(tmp_path / "cal" / "stereoCalibration.yml")
+    assert abs(c.camera_matrix_1[0, 0] - 520) < 5.2 and c.rms < 0.5
+    assert len(mod.report.kept) >= 8
+
+
+def test_saved_shots_missing_is_an_error(tmp_path):
+    mod = make(tmp_path, useSavedImages=True)
+    mod.setup()
+    with pytest.raises(BVSError, match="shots"):
+        mod.execute()
+
+
+def test_manual_shots(tmp_path, shots):
+    mod = make(tmp_path, autoShotDelay=0, numDetections=3)
+    src = feeder(mod)
+    mod.setup()
+    a, b, _ = shots[0]
+    for _ in range(2):
+        src[0].send(a)
+        src[1].send(b)
+        mod.execute()
+    assert len(mod.shots) == 0                       # no request, no shot
+    mod.set_option("takeShot", True)
+    assert mod.takeShot is False                     # a trigger, not a state
+    src[0].send(a)
+    src[1].send(b)
+    mod.execute()
+    assert len(mod.shots) == 1
+    trig = OutputPort("trigger", object)
+    mod.inShot.source = trig
+    trig.send(1)
+    src[0].send(a)
+    src[1].send(b)
+    mod.execute()
+    assert len(mod.shots) == 2
+
+
+def test_guide_only_counts_shots_in_the_target_sector(tmp_path):
+    small = PatternSpec("chessboard", (5, 4), 0.05)
+    # pattern centres (x, y) of camera 1, and whether the guide should take the shot
+    plan = [((320, 240), False),   # centre sector, but (0, 0) comes first
+            ((185, 85), True),     # (0, 0)
+            ((195, 100), False),    # (0, 0) again: done, now (0, 1) is wanted
+            ((520, 85), False),    # (0, 2)
+            ((320, 80), True),     # (0, 1)
+            ((525, 95), True),     # (0, 2)
+            ((185, 240), False),   # (1, 0): serpentine, (1, 2) comes first
+            ((520, 240), True)]    # (1, 2)
+    shots = render_stereo_shots(demo_rig((W, H)), small, len(plan), seed=2,
+                                distance=(0.7, 0.75), centres=[c for c, _ in plan],
+                                max_tilt_deg=15)
+    mod = make(tmp_path, gridX=5, gridY=4, gridBlobSize=0.05, useCalibrationGuide=True,
+               sectorDetections=1)
+    src = feeder(mod)
+    mod.setup()
+    for (a, b, _), (centre, take) in zip(shots, plan):
+        assert detect(a, small) is not None
+        src[0].send(a)
+        src[1].send(b)
+        before = len(mod.shots)
+        mod.execute()
+        assert (len(mod.shots) > before) == take, centre
+    assert mod.guide.current == (1, 1) and mod.guide.accepted == 4
+    prev = mod.outPreview.value
+    assert prev.shape == (H, W, 3)
+    green = (prev[:, :, 1] == 255) & (prev[:, :, 0] == 0) & (prev[:, :, 2] == 0)
+    ys, xs = np.nonzero(green)
+    assert W // 3 <= xs.min() and xs.max() < 2 * W // 3 + 5   # target sector (1, 1) framed
+
+
+def test_identity_file_passes_images_through(tmp_path):
+    c = StereoCalibration.identity((64, 48), fx=60.0)
+    save_calibration(tmp_path / "cal" / "id.yml", c)
+    mod = make(tmp_path, calibrationFile="id.yml", addGridOverlay=False)
+    src = feeder(mod)
+    mod.setup()
+    rng = np.random.default_rng(0)
+    a = (rng.random((48, 64, 3)) * 255).astype(np.uint8)
+    b = (rng.random((48, 64, 3)) * 255).astype(np.uint8)
+    src[0].send(a)
+    src[1].send(b)
+    mod.execute()
+    np.testing.assert_array_equal(mod.out1.value, a)
+    np.testing.assert_array_equal(mod.out2.value, b)
+    mod.set_option("addGridOverlay", True)
+    src[0].send(a)
+    src[1].send(b)
+    mod.execute()
+    assert (mod.out1.value[16] == (0, 255, 0)).all()
+
+
+def test_single_node(tmp_path, shots):
+    mod = make(tmp_path, numNodes=1, numDetections=6)
+    assert "in2" not in mod.inputs and "out2" not in mod.outputs
+    (src,) = feeder(mod, 1)
+    mod.setup()
+    for a, _, _ in shots:
+        src.send(a)
+        mod.execute()
+        if mod.calib is not None:
+            break
+    assert mod.calib is not None and mod.calib.baseline == 0
+    assert abs(mod.calib.camera_matrix_1[0, 0] - 520) < 5.2
