@@ -1,0 +1,204 @@
+"""The framework CLI: ``bvs run``, signals, piped commands, ``bvs modules``, ``bvs new-module``."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from test_framework_helpers import reset_bvs_logging, write_conf  # noqa: F401
+
+from bvs.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "counter.conf"
+
+
+def bvs_command() -> list[str]:
+    script = Path(sys.executable).parent / "bvs"
+    return [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
+
+
+def bvs_run(*args, input=None, timeout=60, cwd=None):
+    return subprocess.run([*bvs_command(), *map(str, args)], input=input, capture_output=True,
+                          text=True, timeout=timeout, cwd=cwd)
+
+
+WORKER = '''
+    import bvs
+
+    class Worker(bvs.Module):
+        """Writes one line per round to `path`; teardown closes it and leaves a marker."""
+        path = bvs.Option(str, "", "file to write")
+
+        def setup(self):
+            self.fh = open(self.path, "w")
+
+        def execute(self):
+            self.fh.write(f"round {self.info.round}\\n")
+            self.fh.flush()
+            if self.info.round == 3 and self.id == "w":
+                print("worker running", flush=True)
+
+        def teardown(self):
+            self.fh.write("closed\\n")
+            self.fh.close()
+            with open(self.path + ".teardown", "w") as fh:
+                fh.write("teardown ran")
+'''
+
+
+def test_example_demo_runs_headless_to_shutdown():
+    res = bvs_run("run", EXAMPLE, "--no-shell")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines() == [f"value: {2 * i}" for i in range(1, 11)]
+    assert "stopped by SHUTDOWN" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_run_no_shell_rounds_in_process(capsys):
+    assert main(["run", str(EXAMPLE), "--no-shell", "--rounds", "3"]) == 0
+    out, err = capsys.readouterr()
+    # the printer is in its own pool: it sees each value one round late
+    assert out.splitlines() == ["value: 2", "value: 4"]
+    assert "3 rounds run, stopped" in err
+
+
+def test_run_overrides_and_original_spellings(capsys):
+    assert main(["run", f"--bvs.config={EXAMPLE}", "--bvs.options=double.factor=10:counter.limit=2",
+                 "--set", "print.prefix=v=", "--no-shell"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["v=10", "v=20"]
+
+
+def test_run_user_errors_exit_2_without_traceback(tmp_path):
+    bad = tmp_path / "bad.conf"
+    bad.write_text("[bvs]\nmodules = a(NoSuchLibrary)\n")
+    res = bvs_run("run", bad, "--no-shell")
+    assert res.returncode == 2
+    assert "NoSuchLibrary" in res.stderr and "not found" in res.stderr
+    assert "Traceback" not in res.stderr
+    res = bvs_run("run", tmp_path / "missing.conf", "--no-shell")
+    assert res.returncode == 2 and "cannot read config file" in res.stderr
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signal_stops_cleanly_with_teardown(tmp_path, sig):
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
+    out_file = tmp_path / "worker.txt"
+    conf = tmp_path / "w.conf"
+    conf.write_text(f"[bvs]\nmodulePath = mods\nminRoundTime = 5\nmodules = w(Worker)\n"
+                    f"modules += +w2(Worker.w2)\n[w]\npath = {out_file}\n"
+                    f"[w2]\npath = {out_file}.2\n")
+    proc = subprocess.Popen([*bvs_command(), "run", str(conf), "--no-shell"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "worker running"
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert f"{signal.Signals(sig).name}: stopping after this round" in err
+    assert "Traceback" not in err
+    for path in (out_file, Path(f"{out_file}.2")):
+        lines = path.read_text().splitlines()
+        assert lines[-1] == "closed" and lines[0] == "round 0"
+        assert Path(f"{path}.teardown").read_text() == "teardown ran"
+
+
+def test_commands_piped_on_stdin():
+    res = bvs_run("run", EXAMPLE, input="step\nstep 2\n\nset double.factor=100\nstep\nstats\n"
+                                         "modules\nbogus command\nquit\nstep\n")
+    assert res.returncode == 0, res.stderr
+    out = res.stdout
+    assert "round 1 (1 run)" in out and "round 3 (2 run)" in out and "round 4 (1 run)" in out
+    values = [ln for ln in out.splitlines() if ln.startswith("value: ")]
+    assert values == ["value: 2", "value: 4", "value: 6", "value: 8"]
+    assert "set for double" in out
+    assert "round 5 (1 run)" in out  # the step after set; its value arrives a round later
+    assert "counter" in out and "noinput" in out  # stats table
+    assert "print          Printer          pool=print" in out
+    assert "unknown command 'bogus'" in out and "Traceback" not in res.stderr
+    assert out.rstrip().endswith("bye")  # the 'step' after quit is not run
+
+
+def test_eof_quits_and_tears_down(tmp_path):
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
+    out_file = tmp_path / "eof.txt"
+    conf = tmp_path / "e.conf"
+    conf.write_text(f"[bvs]\nmodulePath = mods\nmodules = w(Worker)\n[w]\npath = {out_file}\n")
+    res = bvs_run("run", conf, input="step 2\n")
+    assert res.returncode == 0, res.stderr
+    assert out_file.read_text().splitlines() == ["round 0", "round 1", "closed"]
+
+
+def test_modules_listing_and_describe(tmp_path, capsys):
+    conf = write_conf(tmp_path, "modules = s(Src)\n")
+    assert main(["modules"]) == 0
+    out = capsys.readouterr().out
+    for name in ("Counter", "Multiply", "Printer"):
+        assert any(ln.split()[:2] == [name, "builtin"] for ln in out.splitlines()), out
+    assert main(["modules", "--conf", str(conf)]) == 0
+    out = capsys.readouterr().out
+    assert any(ln.split()[:2] == ["Twice", "file"] for ln in out.splitlines())
+    assert main(["modules", "--module-path", str(tmp_path / "mods")]) == 0
+    assert "Typed" in capsys.readouterr().out
+    assert main(["modules", "--describe", "Counter"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("Counter: Send ")
+    assert any(ln.split()[:3] == ["out", "output", "int"] for ln in out.splitlines())
+    assert any(ln.split()[:3] == ["limit", "int", "default=0"] for ln in out.splitlines())
+    assert any(ln.split()[:3] == ["onError", "str", "default='skip'"] for ln in out.splitlines())
+    assert main(["modules", "--describe", "Printer"]) == 0
+    assert any(ln.split()[:3] == ["in", "input", "any"]
+               for ln in capsys.readouterr().out.splitlines())
+    assert main(["modules", "--module-path", str(tmp_path / "mods"), "--describe", "Typed"]) == 0
+    out = capsys.readouterr().out
+    assert any(ln.split()[:3] == ["inArray", "input", "numpy.ndarray"] for ln in out.splitlines())
+    assert main(["modules", "--describe", "Nope"]) == 2
+    assert "searched:" in capsys.readouterr().err
+
+
+def test_new_module_skeleton_loads_and_its_test_passes(tmp_path):
+    target = tmp_path / "coll"
+    res = bvs_run("new-module", "EdgeFinder", "--dir", target)
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in target.iterdir()) == [
+        "EdgeFinder.conf", "EdgeFinder.py", "test_EdgeFinder.py"]
+    res = bvs_run("run", target / "EdgeFinder.conf", "--no-shell", "--rounds", "4")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["0.0", "2.0", "4.0", "6.0"]
+    res = bvs_run("modules", "--conf", target / "EdgeFinder.conf", "--describe", "EdgeFinder")
+    assert res.returncode == 0 and "gain" in res.stdout
+    test = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           "--rootdir", str(target), str(target / "test_EdgeFinder.py")],
+                          capture_output=True, text=True, timeout=120, cwd=target)
+    assert test.returncode == 0, test.stdout + test.stderr
+    assert "2 passed" in test.stdout
+
+
+@pytest.mark.parametrize("name", ["edgeFinder", "1Edge", "Edge-Finder", "_Edge", "Edge Finder",
+                                  "", "None"])
+def test_new_module_refuses_invalid_names(tmp_path, capsys, name):
+    assert main(["new-module", name, "--dir", str(tmp_path)]) == 2
+    assert "invalid module name" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_new_module_refuses_existing_files(tmp_path, capsys):
+    assert main(["new-module", "Thing", "--dir", str(tmp_path)]) == 0
+    capsys.readouterr()
+    (tmp_path / "Thing.py").write_text("# my edits\n")
+    os.remove(tmp_path / "Thing.conf")
+    assert main(["new-module", "Thing", "--dir", str(tmp_path)]) == 2
+    assert "refusing to overwrite" in capsys.readouterr().err
+    assert (tmp_path / "Thing.py").read_text() == "# my edits\n"
+    assert not (tmp_path / "Thing.conf").exists()  # nothing written at all
