@@ -1,0 +1,191 @@
+"""The daemon shell of ``bvs run`` (thesis 3.2.1): the command interpreter, and the real
+interactive prompt_toolkit shell driven through a pseudo-terminal."""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from test_framework_helpers import reset_bvs_logging, system  # noqa: F401
+
+from bvs.shell import Shell
+
+SCALER = '''
+    import bvs
+
+    class Scaler(bvs.Module):
+        """Counts the rounds and prints count * factor."""
+        factor = bvs.Option(int, 10, "factor")
+
+        def setup(self):
+            self.count = 0
+
+        def execute(self):
+            self.count += 1
+            print(f"scaled {self.count * self.factor}", flush=True)
+'''
+SCALER_V2 = SCALER.replace('print(f"scaled {self.count * self.factor}"',
+                           'print(f"swapped {self.count * self.factor + 1}"')
+
+
+@pytest.fixture
+def shell(tmp_path):
+    s = system(tmp_path, "modules = s(Src)\nmodules += +r(Rec).in(s.out)\n[s]\nlimit = 0\n")
+    yield Shell(s)
+    s.quit()
+
+
+def test_step_and_empty_line(shell):
+    assert shell.execute("step") == "round 1 (1 run)"
+    assert shell.execute("") == "round 2 (1 run)"
+    assert shell.execute("s 3") == "round 5 (3 run)"
+    assert shell.system.module("s").sent == [1, 2, 3, 4, 5]
+
+
+def test_run_pause_aliases(shell):
+    for run, pause in (("run", "pause"), ("r", "p"), ("continue", "p"), ("c", "pause")):
+        assert shell.execute(run) == "running (pause with 'p')"
+        assert shell.execute(run) == "already running"
+        assert shell.execute("step") == "running; pause first"
+        out = shell.execute(pause)
+        assert re.fullmatch(r"paused at round \d+", out)
+        assert not shell.system.running
+    assert shell.execute("pause").startswith("paused at round")
+
+
+def test_stats_and_modules(shell):
+    shell.execute("step 2")
+    stats = shell.execute("stats").splitlines()
+    assert stats[0].startswith("round 2   last round ")
+    assert stats[1].split() == ["module", "pool", "last", "ms", "mean", "ms", "rounds", "noinput",
+                                "fail", "exc"]
+    assert stats[2].split()[:2] == ["s", "main"] and stats[2].split()[4:] == ["2", "0", "0", "0"]
+    assert stats[3].split()[:2] == ["r", "r"]
+    assert stats[-1].startswith("pools: main ") and " r " in stats[-1]
+    mods = shell.execute("modules").splitlines()
+    assert mods[0].split() == ["s", "Src", "pool=main", "inputs:", "-"]
+    assert mods[1].split() == ["r", "Rec", "pool=r", "inputs:", "in<-s.out"]
+
+
+def test_load_unload_set_log_help(shell):
+    assert shell.execute("load t(Twice).inValue(s.out)") == "loaded t"
+    assert shell.execute("load + u(Twice) . inValue(t.out)") == "loaded u"  # words are joined
+    shell.execute("step 2")  # u is in a pool of its own: one round late
+    assert shell.system.module("u").out.value == 4  # 2 * t(round 0) = 2 * 2
+    assert shell.execute("unload u") == "unloaded u"
+    assert "u" not in shell.system.modules
+    assert shell.execute("unload u").startswith("error: no module 'u'")
+    assert shell.execute("set s.limit=9") == "set for s"
+    assert shell.system.module("s").limit == 9
+    assert shell.execute("set nobody.x=1") == "stored in the config (no module)"
+    assert shell.execute("set s.limit=abc").startswith("error: ")
+    assert shell.execute("log s 3") == "logger s at level 3"
+    assert shell.execute("log s").startswith("usage: log LOGGER LEVEL")
+    for h in ("help", "h"):
+        text = shell.execute(h)
+        for cmd in ("run | r | continue | c", "step | s", "pause | p", "hotswap | hs ID",
+                    "load SPEC", "unload ID", "set SECTION.OPTION=VALUE", "stats", "modules",
+                    "log LOGGER LEVEL", "help | h", "quit | q"):
+            assert cmd in text
+
+
+def test_errors_are_hints_not_tracebacks(shell):
+    assert shell.execute("frobnicate now") == ("unknown command 'frobnicate'; type 'help' for "
+                                               "the list of commands")
+    assert shell.execute("load x(Nope)").startswith("error: module library 'Nope' not found")
+    assert shell.execute("load x(").startswith("error: load: bad module spec")
+    assert shell.execute("hs").startswith("usage: hotswap ID")
+    assert shell.execute("hotswap ghost").startswith("error: no module 'ghost'")
+    assert shell.execute("step x").startswith("error: ValueError")
+    assert shell.execute("'unclosed").startswith("error: ")
+    assert shell.execute("load").startswith("usage")
+    assert not shell.done
+
+
+def test_quit(shell):
+    assert shell.execute("q") == "bye" and shell.done
+
+
+def test_stopped_system(tmp_path):
+    s = system(tmp_path, "modules = s(Src)\n[s]\nlimit = 1\n")
+    sh = Shell(s)
+    sh.execute("step 10")
+    assert s.stopped
+    assert "stopped (SHUTDOWN)" in sh.execute("step")
+    assert "stopped (SHUTDOWN)" in sh.execute("run")
+    s.quit()
+
+
+def test_completion_of_commands_and_ids(shell):
+    from prompt_toolkit.document import Document
+
+    from bvs.shell.repl import _completer
+
+    comp = _completer(shell)
+
+    def complete(text):
+        return sorted(c.text for c in comp.get_completions(Document(text), None))
+
+    assert complete("hot") == ["hotswap"]
+    assert complete("s") == ["s", "set", "stats", "step"]
+    assert complete("hs ") == ["r", "s"]
+    assert complete("unload r") == ["r"]
+    assert "s.limit=" in complete("set s.")
+
+
+# -- the real interactive shell --------------------------------------------------------------
+
+
+def test_interactive_shell_in_a_pty(tmp_path):
+    pexpect = pytest.importorskip("pexpect")
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    src = mods / "Scaler.py"
+    src.write_text(textwrap.dedent(SCALER))
+    conf = tmp_path / "shell.conf"
+    conf.write_text("[bvs]\nmodulePath = mods\nminRoundTime = 10\nmodules = sc(Scaler)\n")
+    script = Path(sys.executable).parent / "bvs"
+    cmd, args = (str(script), []) if script.exists() else (sys.executable, ["-m", "bvs.cli.main"])
+    env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(tmp_path))
+    p = pexpect.spawn(cmd, [*args, "run", str(conf)], cwd=str(tmp_path), env=env,
+                      encoding="utf-8", timeout=20, dimensions=(50, 200))
+    try:
+        p.expect_exact("bvs>")
+        p.sendline("step")
+        p.expect_exact("scaled 10")
+        p.expect_exact("round 1 (1 run)")
+        p.expect_exact("bvs>")
+        p.sendline("")  # an empty line steps too
+        p.expect_exact("scaled 20")
+        p.expect_exact("round 2 (1 run)")
+        p.sendline("run")
+        p.expect_exact("running (pause with 'p')")
+        p.expect_exact("scaled 80")  # rounds keep coming while the prompt waits
+        p.sendline("pause")
+        p.expect(r"paused at round (\d+)")
+        paused = int(p.match.group(1))
+        assert paused >= 8
+        p.expect_exact("bvs>")
+        p.sendline("stats")
+        p.expect(r"sc\s+main\s+[\d.]+\s+[\d.]+\s+" + str(paused) + r"\s+0\s+0\s+0")
+        p.sendline("frobnicate")
+        p.expect_exact("unknown command 'frobnicate'; type 'help'")
+        src.write_text(textwrap.dedent(SCALER_V2))
+        p.sendline("hs sc")
+        p.expect_exact("hot swapped sc")
+        p.sendline("step")
+        # state kept (count continues), new behaviour visible
+        p.expect_exact(f"swapped {(paused + 1) * 10 + 1}")
+        p.expect_exact(f"round {paused + 1} (1 run)")
+        p.sendline("quit")
+        p.expect_exact("bye")
+        p.expect(pexpect.EOF)
+    finally:
+        p.close(force=True)
+    assert p.exitstatus == 0, p.before
+    assert "Traceback" not in (p.before or "")
+    assert (tmp_path / ".bvs_history").read_text().count("+step") >= 2  # history kept
