@@ -17,14 +17,18 @@ import math
 import numba as nb
 import numpy as np
 
-#: planes steeper than this in u or v get no prior candidates
+#: planes steeper than this along the rows (|a|, px per px) get no prior candidates
 MAX_SLOPE = 0.7
 PLANE_ROUND = 0.0
 
 
 @nb.njit(nogil=True, cache=True)
 def rasterize(verts, triangles, width, height):
-    """Index of the triangle that covers each pixel (-1: none; later triangles win)."""
+    """Index of the triangle that covers each pixel (-1: none; later triangles win).
+
+    Column u of a triangle covers the rows ceil(lo) <= v < ceil(hi) between its edges, for
+    ceil(u_min) <= u < ceil(u_max): the bottom and right hull edges are left out.
+    """
     out = np.full((height, width), -1, np.int32)
     for t in range(triangles.shape[0]):
         u0 = verts[triangles[t, 0], 0]
@@ -77,7 +81,7 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
     out = np.full((oh, ow), -10.0, np.float32)
     steep = np.empty(planes.shape[0], np.bool_)
     for t in range(planes.shape[0]):
-        steep[t] = abs(planes[t, 0]) >= MAX_SLOPE or abs(planes[t, 1]) >= MAX_SLOPE
+        steep[t] = abs(planes[t, 0]) >= MAX_SLOPE
     two_s2 = 2.0 * sigma * sigma
     log_g = math.log(gamma)
     for ov in nb.prange(oh):

@@ -14,31 +14,35 @@ import numpy as np
 #: the four diagonal sample offsets (du, dv) of a support-point descriptor
 DIAGONALS = ((-2, -2), (2, -2), (-2, 2), (2, 2))
 _HUGE = np.int32(2**30)
+OFFSETS = DIAGONALS
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _rows64(desc, step, nv):
-    """For each candidate row v = iv*step: the 64-byte diagonal descriptor of every u."""
+def _rows64(desc, step, nv, offsets):
+    """For each candidate row v = iv*step: the concatenated descriptors at ``offsets``
+    of every u (16 bytes per offset)."""
     h, w, _ = desc.shape
-    out = np.zeros((nv, w, 64), np.uint8)
+    n = offsets.shape[0]
+    m = 0
+    for i in range(n):
+        m = max(m, abs(offsets[i, 0]), abs(offsets[i, 1]))
+    out = np.zeros((nv, w, 16 * n), np.uint8)
     for iv in nb.prange(1, nv):
         v = iv * step
-        if v - 2 < 0 or v + 2 > h - 1:
+        if v - m < 0 or v + m > h - 1:
             continue
-        for u in range(2, w - 2):
+        for u in range(m, w - m):
             o = out[iv, u]
-            for k in range(16):
-                o[k] = desc[v - 2, u - 2, k]
-                o[16 + k] = desc[v - 2, u + 2, k]
-                o[32 + k] = desc[v + 2, u - 2, k]
-                o[48 + k] = desc[v + 2, u + 2, k]
+            for i in range(n):
+                for k in range(16):
+                    o[16 * i + k] = desc[v + offsets[i, 1], u + offsets[i, 0], k]
     return out
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
 def _sad64(a, b):
     s = 0
-    for k in range(64):
+    for k in range(a.shape[0]):
         s += abs(np.int32(a[k]) - np.int32(b[k]))
     return s
 
@@ -114,8 +118,9 @@ def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
     step = params.candidate_stepsize
     h, w = tex_l.shape
     nu, nv = w // step, h // step
-    l64 = _rows64(desc_l, step, nv)
-    r64 = _rows64(desc_r, step, nv)
+    offs = np.array(OFFSETS, np.int64)
+    l64 = _rows64(desc_l, step, nv, offs)
+    r64 = _rows64(desc_r, step, nv, offs)
     return _candidates(l64, r64, tex_l, tex_r, step, nu, nv, params.disp_min,
                        params.disp_max, params.support_threshold, params.support_texture,
                        params.lr_threshold)
@@ -124,21 +129,21 @@ def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
 @nb.njit(nogil=True, cache=True)
 def _remove_inconsistent(grid, window, threshold, min_support):
     nv, nu = grid.shape
-    out = grid.copy()
-    for iv in range(nv):
-        for iu in range(nu):
-            d = grid[iv, iu]
+    g = grid.copy()
+    for iu in range(nu):
+        for iv in range(nv):
+            d = g[iv, iu]
             if d < 0:
                 continue
             count = 0
             for jv in range(max(0, iv - window), min(nv, iv + window + 1)):
                 for ju in range(max(0, iu - window), min(nu, iu + window + 1)):
-                    e = grid[jv, ju]
+                    e = g[jv, ju]
                     if e >= 0 and abs(d - e) <= threshold:
                         count += 1
             if count < min_support:
-                out[iv, iu] = -1
-    return out
+                g[iv, iu] = -1
+    return g
 
 
 def remove_inconsistent(grid: np.ndarray, params) -> np.ndarray:
@@ -146,7 +151,8 @@ def remove_inconsistent(grid: np.ndarray, params) -> np.ndarray:
 
     A point survives when at least ``incon_min_support`` valid points in the
     ``(2*incon_window_size+1)^2`` cell neighbourhood (itself included) lie within
-    ``incon_threshold`` of its disparity.
+    ``incon_threshold`` of its disparity. The grid is scanned column by column and
+    updated in place, so a removed point no longer supports later ones.
     """
     return _remove_inconsistent(np.ascontiguousarray(grid, np.int32), params.incon_window_size,
                                 params.incon_threshold, params.incon_min_support)
