@@ -249,3 +249,9 @@ def test_log_lines_never_interleave(tmp_path):
         head, _, rest = ln.partition("] ")
         i, j, text, end = rest.split(" ")
         assert head == f"[2|t{i}" and text == payload and end == "end"
+
+
+def test_log_colors_only_on_a_terminal():
+    rec = logging.LogRecord("bvs.m", logging.WARNING, __file__, 1, "careful", (), None)
+    assert bvslog.BVSFormatter(colors=True).format(rec) == "\033[33m[1|m] careful\033[0m"
+    assert bvslog.BVSFormatter(colors=False).format(rec) == "[1|m] careful"

@@ -196,3 +196,27 @@ def test_status_values_and_none_is_ok():
     assert N().execute() is None
     with pytest.raises(NotImplementedError):
         bvs.Module("x").execute()
+
+
+def test_dynamic_connectors_connect_through_the_config(tmp_path):
+    fan = tmp_path / "mods" / "Fan.py"
+    fan.parent.mkdir(parents=True)
+    fan.write_text(
+        "import bvs\n\n"
+        "class Fan(bvs.Module):\n"
+        "    numNodes = bvs.Option(int, 2, 'outputs out1..N')\n\n"
+        "    def __init__(self, *args, **kw):\n"
+        "        super().__init__(*args, **kw)\n"
+        "        for i in range(1, self.numNodes + 1):\n"
+        "            self.add_output(f'out{i}', int)\n\n"
+        "    def execute(self):\n"
+        "        for i, port in enumerate(self.outputs.values(), 1):\n"
+        "            port.send(i * 100 + self.info.round)\n")
+    body = "modules = f(Fan)\nmodules += r(Rec).in(f.out3)\n"
+    with system(tmp_path, body + "[f]\nnumNodes = 3\n") as s:
+        assert set(s.module("f").outputs) == {"out1", "out2", "out3"}
+        s.step(2)
+        assert s.module("r").seen == [(0, 300), (1, 301)]
+    with pytest.raises(ConnectError, match="f.out3 is no connector.*out1 \\(output\\), "
+                                           "out2 \\(output\\)"):
+        system(tmp_path, "modules = f(Fan)\nmodules += r(Rec).in(f.out3)\n")

@@ -170,6 +170,12 @@ def test_interactive_shell_in_a_pty(tmp_path):
         paused = int(p.match.group(1))
         assert paused >= 8
         p.expect_exact("bvs>")
+        p.sendline("c")
+        p.expect_exact("running (pause with 'p')")
+        p.sendintr()  # Ctrl-C at the prompt pauses a running system
+        p.expect(r"paused at round (\d+)")
+        paused = int(p.match.group(1))
+        p.expect_exact("bvs>")
         p.sendline("stats")
         p.expect(r"sc\s+main\s+[\d.]+\s+[\d.]+\s+" + str(paused) + r"\s+0\s+0\s+0")
         p.sendline("frobnicate")
