@@ -5,7 +5,7 @@ Examples
 >>> import bvs
 >>> text = '''
 ... [bvs]
-... modules = counter(Counter).
+... modules = counter(Counter)
 ... modules += double(Multiply).inValue(counter.out)
 ... [double]
 ... factor = 2
