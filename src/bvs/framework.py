@@ -11,7 +11,7 @@ Examples
 ... factor = 2
 ... '''
 >>> with bvs.BVS(config=bvs.Config.from_string(text), log=False) as system:
-...     system.step(3)
+...     _ = system.step(3)
 ...     system.module("double").out.value
 4
 """
