@@ -180,6 +180,7 @@ class Control:
             s.fail += 1
             h.instance.log.warning("FAIL in round %d: %s", self.info.round,
                                    h.instance.last_message or "(no message)")
+            h.instance.last_message = ""  # a later bare FAIL must not repeat this message
         elif status == Status.WAIT:
             s.wait += 1
         elif status == Status.DONE:
