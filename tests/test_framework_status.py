@@ -7,6 +7,8 @@ import logging
 import pytest
 from test_framework_helpers import reset_bvs_logging, system  # noqa: F401
 
+import bvs
+
 
 def stats(s, mid):
     return s.info.modules[mid]
@@ -29,7 +31,7 @@ def test_fail_logged_with_message_and_counted(tmp_path, caplog):
         assert (st.fail, st.wait, st.noinput, st.exceptions) == (3, 1, 0, 0)
     msgs = [r.getMessage() for r in caplog.records if r.name == "bvs.m"]
     assert "FAIL in round 1: no pattern found in call 1" in msgs
-    assert any("FAIL in round 2" in m for m in msgs)
+    assert "FAIL in round 2: (no message)" in msgs  # not the message of round 1 again
     assert any("returned 42, not a bvs.Status" in m for m in msgs)
 
 
@@ -103,3 +105,52 @@ def test_shutdown_while_running_in_background(tmp_path):
         assert s.wait(timeout=20)
         assert s.stopped and s.info.round == 50 + 1 + 2
         assert [v for _, v in s.module("r").seen if v is not None] == list(range(1, 51))
+
+
+BROKEN = """
+import bvs
+
+class Broken(bvs.Module):
+    where = bvs.Option(str, "setup", "setup, teardown or init")
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        if self.where == "init":
+            raise ValueError("bad constructor")
+
+    def setup(self):
+        if self.where == "setup":
+            raise RuntimeError("cannot open the camera")
+
+    def execute(self):
+        pass
+
+    def teardown(self):
+        if self.where == "teardown":
+            raise OSError("disk gone")
+"""
+
+
+@pytest.mark.parametrize("where, message", [
+    ("setup", "module 'b' (Broken): setup failed: RuntimeError: cannot open the camera"),
+    ("init", "module 'b' (Broken): constructor failed: ValueError: bad constructor"),
+])
+def test_setup_and_constructor_errors(tmp_path, where, message):
+    (tmp_path / "mods").mkdir()
+    (tmp_path / "mods" / "Broken.py").write_text(BROKEN)
+    with pytest.raises(bvs.BVSError) as exc:
+        system(tmp_path, f"modules = r(Rec), +b(Broken)\n[b]\nwhere = {where}\n")
+    assert str(exc.value) == message
+
+
+def test_teardown_errors_are_logged_not_raised(tmp_path, caplog):
+    (tmp_path / "mods").mkdir()
+    (tmp_path / "mods" / "Broken.py").write_text(BROKEN)
+    s = system(tmp_path, "modules = b(Broken), r(Rec)\n[b]\nwhere = teardown\n")
+    r = s.module("r")
+    s.step()
+    with caplog.at_level(logging.ERROR):
+        s.quit()
+    assert r.torn_down == 1
+    assert any(rec.name == "bvs.b" and "teardown failed" in rec.getMessage() and rec.exc_info
+               for rec in caplog.records)
