@@ -85,8 +85,12 @@ def calibrate_camera(dets: list[Detection], image_size: tuple[int, int],
     return CameraCalibration(K, D, float(rms), errs, list(rv), list(tv), fisheye)
 
 
-def pair_detections(d1: Detection, d2: Detection) -> tuple[Detection, Detection] | None:
-    """Restrict two detections of one shot to the point ids both cameras saw."""
+def pair_detections(d1: Detection | None, d2: Detection | None
+                    ) -> tuple[Detection, Detection] | None:
+    """Restrict two detections of one shot to the point ids both cameras saw (``None``
+    when either is missing or fewer than 6 points are shared)."""
+    if d1 is None or d2 is None:
+        return None
     if len(d1.ids) == len(d2.ids) and np.array_equal(d1.ids, d2.ids):
         return d1, d2
     common, i1, i2 = np.intersect1d(d1.ids, d2.ids, return_indices=True)
@@ -169,6 +173,7 @@ def calibrate_stereo(dets1: list[Detection], dets2: list[Detection],
     valid pixels, 1: all source pixels; ``CALIB_ZERO_DISPARITY``). Views whose per-view
     RMS (either camera) exceeds ``max_view_error`` px are rejected and everything is
     solved again, until no view is rejected (``max_view_error <= 0`` disables this).
+    A view with ``None`` for either camera is skipped.
     """
     log = log or _log
     if len(dets1) != len(dets2):

@@ -128,22 +128,38 @@ def _gray(img: np.ndarray) -> np.ndarray:
     return img
 
 
+def _canonical(pts: np.ndarray) -> np.ndarray:
+    """Resolve the 180-degree ambiguity of point-symmetric grids: the first point is the
+    one nearer the image's top-left (smaller ``x + y``), so both cameras of a stereo shot
+    (and different detectors) number the points alike."""
+    if pts[0, 0] + pts[0, 1] > pts[-1, 0] + pts[-1, 1]:
+        return np.ascontiguousarray(pts[::-1])
+    return pts
+
+
 def detect(image: np.ndarray, spec: PatternSpec, fast: bool = False,
            refine: bool = True) -> Detection | None:
     """Find ``spec`` in ``image``; ``None`` when not (fully, for grids) visible.
 
-    ``fast`` adds ``CALIB_CB_FAST_CHECK`` (chessboard), for the live half-resolution
-    pass. ``refine`` runs ``cv2.cornerSubPix`` on chessboard corners (window from the
-    corner spacing, at most 11x11).
+    Chessboards: ``cv2.findChessboardCornersSB`` (falling back to the classic
+    detector), or with ``fast`` (the live
+    half-resolution pass) the classic ``cv2.findChessboardCorners`` with
+    ``CALIB_CB_FAST_CHECK``; both refined by ``cv2.cornerSubPix`` when ``refine``.
     """
     gray = _gray(np.asarray(image))
     gx, gy = spec.grid
     objp = spec.object_points()
     if spec.kind == "chessboard":
-        flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
         if fast:
-            flags |= cv2.CALIB_CB_FAST_CHECK
-        ok, pts = cv2.findChessboardCorners(gray, (gx, gy), flags=flags)
+            flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | \
+                cv2.CALIB_CB_FAST_CHECK
+            ok, pts = cv2.findChessboardCorners(gray, (gx, gy), flags=flags)
+        else:
+            ok, pts = cv2.findChessboardCornersSB(gray, (gx, gy),
+                                                  flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+            if not ok:  # the classic detector finds some boards SB misses
+                flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+                ok, pts = cv2.findChessboardCorners(gray, (gx, gy), flags=flags)
         if not ok:
             return None
         pts = pts.reshape(-1, 2)
@@ -153,14 +169,17 @@ def detect(image: np.ndarray, spec: PatternSpec, fast: bool = False,
             crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 40, 0.001)
             pts = cv2.cornerSubPix(gray, pts.reshape(-1, 1, 2).copy(), (win, win), (-1, -1),
                                    crit).reshape(-1, 2)
-        return Detection(pts.astype(np.float32), objp, np.arange(len(objp)))
+        return Detection(_canonical(pts).astype(np.float32), objp, np.arange(len(objp)))
     if spec.kind in ("circles", "acircles"):
         flags = cv2.CALIB_CB_SYMMETRIC_GRID if spec.kind == "circles" else \
             cv2.CALIB_CB_ASYMMETRIC_GRID
         ok, pts = cv2.findCirclesGrid(gray, (gx, gy), flags=flags)
         if not ok:
             return None
-        return Detection(pts.reshape(-1, 2).astype(np.float32), objp, np.arange(len(objp)))
+        pts = pts.reshape(-1, 2)
+        if spec.kind == "circles":
+            pts = _canonical(pts)
+        return Detection(pts.astype(np.float32), objp, np.arange(len(objp)))
     det = cv2.aruco.CharucoDetector(spec.board)
     corners, ids, _, _ = det.detectBoard(gray)
     if ids is None or len(ids) < 6:

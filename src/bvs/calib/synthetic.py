@@ -37,16 +37,31 @@ class Rig:
                 self.R @ np.asarray(tvec, float).reshape(3, 1) + self.T.reshape(3, 1))
 
 
+_RAYS: dict[bytes, np.ndarray] = {}
+
+
+def _normalised_rays(K: np.ndarray, D: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Undistorted normalised coordinates of every pixel (cached per camera)."""
+    key = K.tobytes() + D.tobytes() + np.array(size).tobytes()
+    if key not in _RAYS:
+        w, h = size
+        u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+        pix = np.stack([u.ravel(), v.ravel()], 1).reshape(-1, 1, 2)
+        crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-10)
+        if len(_RAYS) > 8:
+            _RAYS.clear()
+        _RAYS[key] = cv2.undistortPoints(pix, K, D, R=np.eye(3), P=np.eye(3),
+                                         criteria=crit).reshape(-1, 2)
+    return _RAYS[key]
+
+
 def render_view(texture: np.ndarray, A: np.ndarray, K: np.ndarray, D: np.ndarray,
                 rvec: np.ndarray, tvec: np.ndarray, size: tuple[int, int],
                 blur: float = 0.6, noise: float = 2.0,
                 rng: np.random.Generator | None = None) -> np.ndarray:
     """Image (uint8, ``size = (w, h)``) of the flat ``texture`` at pose ``rvec, tvec``."""
     w, h = size
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    pix = np.stack([u.ravel(), v.ravel()], 1).reshape(-1, 1, 2)
-    crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-10)
-    n = cv2.undistortPoints(pix, K, D, R=np.eye(3), P=np.eye(3), criteria=crit).reshape(-1, 2)
+    n = _normalised_rays(np.asarray(K, float), np.asarray(D, float), (int(w), int(h)))
     Rb = cv2.Rodrigues(np.asarray(rvec, float))[0]
     H = np.column_stack([Rb[:, 0], Rb[:, 1], np.asarray(tvec, float).ravel()])
     M = A @ np.linalg.inv(H)

@@ -1,0 +1,98 @@
+"""The example configs of the base modules run headless (``bvs run ... --no-shell``) on
+data generated here: record a stereo pair, calibrate from saved shots, rectify + match."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from test_framework_helpers import reset_bvs_logging  # noqa: F401
+
+from bvs.calib import PatternSpec, load_calibration, save_shot
+from bvs.calib.synthetic import demo_rig, render_stereo_shots, render_view
+from bvs.capture import VideoSink, VideoSource, read_all
+from bvs.cli.main import main
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+W, H = 640, 480
+
+
+def write_videos(paths, pairs):
+    sink = VideoSink([str(p) for p in paths], "FFV1", 10)
+    sink.open()
+    for a, b in pairs:
+        sink.write(0, a)
+        sink.write(1, b)
+    sink.close()
+
+
+def test_record_stereo_example(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rng = np.random.default_rng(0)
+    pairs = [tuple(cv2.GaussianBlur((rng.random((48, 64, 3)) * 255).astype(np.uint8),
+                                    (0, 0), 2) for _ in range(2)) for _ in range(5)]
+    Path("cams").mkdir()
+    write_videos(["cams/a.avi", "cams/b.avi"], pairs)
+    # video files stand in for the two cameras (cameraIndex takes URLs / paths)
+    rc = main(["run", str(EXAMPLES / "record_stereo.conf"), "--no-shell",
+               "--set", "cameras.cameraIndex=cams/a.avi,cams/b.avi"])
+    assert rc == 0
+    for node, name in ((0, "left"), (1, "right")):
+        got = read_all(VideoSource([f"recordings/{name}.avi"]))
+        assert len(got) == 5
+        for fs, pair in zip(got, pairs):
+            np.testing.assert_array_equal(fs.images[0], pair[node])
+
+
+@pytest.fixture(scope="module")
+def calib_dir(tmp_path_factory):
+    """A folder where calibrate_from_shots.conf ran on rendered shots."""
+    d = tmp_path_factory.mktemp("calibrated")
+    spec = PatternSpec("chessboard", (9, 6), 0.03)
+    for k, (a, b, _) in enumerate(render_stereo_shots(demo_rig((W, H)), spec, 10, seed=21)):
+        save_shot(str(d / "calibration" / "shots"), k, [a, b])
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(d)
+        assert main(["run", str(EXAMPLES / "calibrate_from_shots.conf"), "--no-shell"]) == 0
+    return d
+
+
+@pytest.fixture
+def calibrated(calib_dir, monkeypatch):
+    monkeypatch.chdir(calib_dir)
+    return load_calibration("calibration/stereoCalibration.yml")
+
+
+def test_calibrate_from_shots_example(calibrated):
+    c = calibrated
+    assert c.rms < 0.5
+    assert abs(c.baseline - 0.12) < 0.0012
+    assert abs(c.camera_matrix_1[0, 0] - 520) < 5.2
+
+
+def test_rectify_and_match_example(calibrated):
+    rig = demo_rig((W, H))
+    rng = np.random.default_rng(1)
+    ppm, Z = 800.0, 1.5
+    tex = cv2.GaussianBlur((rng.random((1440, 1760)) * 255).astype(np.uint8), (0, 0), 1.5)
+    A = np.array([[ppm, 0, 880.0], [0, ppm, 720.0], [0, 0, 1]])
+    rv, tv = np.zeros(3), np.array([0.0, 0.0, Z])
+    r2, t2 = rig.pose2(rv, tv)
+    pairs = [(render_view(tex, A, rig.K1, rig.D1, rv, tv, rig.size, rng=rng),
+              render_view(tex, A, rig.K2, rig.D2, r2, t2, rig.size, rng=rng))
+             for _ in range(3)]
+    Path("recordings").mkdir()
+    write_videos(["recordings/left.avi", "recordings/right.avi"], pairs)
+    assert main(["run", str(EXAMPLES / "rectify_and_match.conf"), "--no-shell"]) == 0
+    files = sorted(Path("disparities").glob("disp_*.tiff"))
+    assert [f.name for f in files] == ["disp_00000.tiff", "disp_00001.tiff", "disp_00002.tiff"]
+    c = calibrated
+    expected = c.P1[0, 0] * c.baseline / Z        # d = f B / Z for the fronto-parallel plane
+    for f in files:
+        d = cv2.imread(str(f), cv2.IMREAD_UNCHANGED)
+        assert d.dtype == np.float32 and d.shape == (H, W)
+        valid = d >= 0
+        assert valid.mean() > 0.7
+        assert abs(np.median(d[valid]) - expected) < 0.03 * expected
