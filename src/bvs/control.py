@@ -80,6 +80,9 @@ class Control:
         self._shutdown_drain: int | None = None
         self.stopped = False         # set when a SHUTDOWN drain finished
         self._pending: deque[tuple[Callable[[], Any], Future]] = deque()
+        self._pending_mutex = threading.Lock()
+        self._driving = False        # a drive() will still visit a barrier or its end
+        self._driver = 0             # the thread running drive() (it may submit directly)
         self._to_unload: list[tuple[ModuleHandle, str]] = []
         self._cross_outputs: list = []
         self._round_start = 0.0
@@ -297,15 +300,24 @@ class Control:
             main = self.pools[MAIN]
             barrier = self.barrier
             self._continue = True
-            while self._continue:
-                self._run_pool(main)
-                if barrier.parties == 1:
-                    barrier.wait()  # no other party: runs the action directly
-                else:
-                    try:
-                        barrier.wait()
-                    except BarrierAborted:
-                        break
+            with self._pending_mutex:
+                self._driving = True
+                self._driver = threading.get_ident()
+            try:
+                while self._continue:
+                    self._run_pool(main)
+                    if barrier.parties == 1:
+                        barrier.wait()  # no other party: runs the action directly
+                    else:
+                        try:
+                            barrier.wait()
+                        except BarrierAborted:
+                            break
+            finally:
+                with self._pending_mutex:
+                    self._driving = False
+                # Commands queued after the last barrier of this run: apply them now.
+                self._apply_pending_now()
             return self.info.round - start_round
 
     def pause(self) -> None:
@@ -315,18 +327,19 @@ class Control:
     def submit(self, fn: Callable[[], Any]) -> Future:
         """Run ``fn`` between rounds: now if the system is idle, else at the next barrier."""
         fut: Future = Future()
-        if self._drive_lock.acquire(blocking=False):
+        with self._pending_mutex:
+            if self._driving and self._driver != threading.get_ident():
+                # The running drive() applies it at its next barrier, or as it ends.
+                self._pending.append((fn, fut))
+                return fut
+        # Idle: wait for the lock (another command, or a drive() finishing up).
+        with self._drive_lock:
+            fut.set_running_or_notify_cancel()
             try:
-                fut.set_running_or_notify_cancel()
-                try:
-                    fut.set_result(fn())
-                except BaseException as exc:
-                    fut.set_exception(exc)
-                self.refresh_data_flow()
-            finally:
-                self._drive_lock.release()
-        else:
-            self._pending.append((fn, fut))
+                fut.set_result(fn())
+            except BaseException as exc:
+                fut.set_exception(exc)
+            self.refresh_data_flow()
         return fut
 
     def _apply_pending_now(self) -> None:
