@@ -152,3 +152,32 @@ def test_doctest_style_example_with_builtin_modules():
     with bvs.BVS(config=Config.from_string(text), log=False) as s:
         s.run()
         assert s.module("print").received == [0, 2, 4]
+
+
+def test_command_submitted_as_a_run_ends_is_not_lost(tmp_path):
+    """A command that arrives after the last barrier of a run, while the run is still
+    unwinding, must still be applied (it used to wait forever)."""
+    import threading
+
+    with system(tmp_path, "modules = s(Src)\n[s]\nlimit = 3\n") as s:
+        control = s.control
+        original = control._between_rounds
+        appended = threading.Event()
+        results = []
+
+        def late_submit():
+            results.append(control.submit(lambda: "applied"))
+            appended.set()
+
+        def between_rounds():
+            original()
+            if not control._continue:  # the last barrier of this run: submit now
+                threading.Thread(target=late_submit).start()
+                appended.wait(0.5)
+
+        control._between_rounds = between_rounds
+        control.barrier.action = between_rounds
+        s.run(block=False)
+        assert s.wait(10) and s.stopped
+        assert appended.wait(5)
+        assert results[0].result(timeout=5) == "applied"
