@@ -181,3 +181,24 @@ def test_command_submitted_as_a_run_ends_is_not_lost(tmp_path):
         assert s.wait(10) and s.stopped
         assert appended.wait(5)
         assert results[0].result(timeout=5) == "applied"
+
+
+def test_concurrent_commands_on_an_idle_system(tmp_path):
+    import threading
+
+    with system(tmp_path, "modules = s(Src)\n") as s:
+        done = []
+
+        def slow(tag):
+            time.sleep(0.05)
+            done.append(tag)
+            return tag
+
+        futures = []
+        threads = [threading.Thread(target=lambda i=i: futures.append(
+            s.control.submit(lambda: slow(i)))) for i in range(3)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(5)
+        assert sorted(f.result(timeout=5) for f in futures) == [0, 1, 2]
