@@ -211,3 +211,21 @@ def test_guide_preview_draws_target_sector():
     ys, xs = np.nonzero(green)
     assert xs.min() >= 100 and xs.max() < 200 and ys.max() < 80   # frame of sector (0, 1)
     assert img[40, 50].max() > 0                    # done sector greyed
+
+
+def test_fisheye_model(shots, spec, rig, tmp_path):
+    d1, d2 = zip(*[(detect(a, spec), detect(b, spec)) for a, b, _ in shots[:9]])
+    rep = calibrate_stereo(list(d1), list(d2), (W, H), fisheye=True)
+    c = rep.calibration
+    assert c.fisheye and c.rms < 0.5 and abs(c.baseline - 0.12) < 0.0012
+    save_calibration(tmp_path / "f.yml", c)
+    c2 = load_calibration(tmp_path / "f.yml")
+    assert c2.fisheye and c2.dist_coeffs_1.size == 4
+    obj = spec.object_points().astype(np.float64)
+    rv, tv = shots[10][2]
+    p1, _ = cv2.projectPoints(obj, rv, tv, rig.K1, rig.D1)
+    p2, _ = cv2.projectPoints(obj, *rig.pose2(rv, tv), rig.K2, rig.D2)
+    q1 = cv2.fisheye.undistortPoints(p1, c.camera_matrix_1, c.dist_coeffs_1, R=c.R1, P=c.P1)
+    q2 = cv2.fisheye.undistortPoints(p2, c.camera_matrix_2, c.dist_coeffs_2, R=c.R2, P=c.P2)
+    assert np.abs(q1[:, 0, 1] - q2[:, 0, 1]).max() < 0.5
+    assert rectify_maps(c2)[0].shape == (H, W)

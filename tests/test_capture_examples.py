@@ -96,3 +96,33 @@ def test_rectify_and_match_example(calibrated):
         valid = d >= 0
         assert valid.mean() > 0.7
         assert abs(np.median(d[valid]) - expected) < 0.03 * expected
+
+
+def test_thesis_figure_4_1_style_config(tmp_path, monkeypatch):
+    """Figure 4.1's shape (CaptureCV.video -> CalibrationCV -> stereo -> CaptureCV.video_writer)
+    with ``mode`` taken from the section names."""
+    from bvs.calib import StereoCalibration, save_calibration
+
+    monkeypatch.chdir(tmp_path)
+    rng = np.random.default_rng(2)
+    right = [cv2.GaussianBlur((rng.random((60, 120, 3)) * 255).astype(np.uint8), (0, 0), 1)
+             for _ in range(4)]
+    pairs = [(np.roll(r, 6, axis=1), r) for r in right]
+    write_videos(["left.avi", "right.avi"], pairs)
+    save_calibration("cal/calib.yml", StereoCalibration.identity((120, 60), fx=100.0))
+    Path("system.conf").write_text(
+        "[bvs]\n"
+        "modules = cap(CaptureCV.video)\n"
+        "modules += calib(CalibrationCV).in1(cap.out1).in2(cap.out2)\n"
+        "modules += stereo(StereoCV).inL(calib.out1).inR(calib.out2)\n"
+        "modules += vid(CaptureCV.video_writer).in1(stereo.outL)\n"
+        "logStatistics = off\n"
+        "[video]\nnumNodes = 2\nvideoFiles = left.avi, right.avi\n"
+        "[calib]\ndirectory = cal\ncalibrationFile = calib.yml\n"
+        "[stereo]\nnumDisparities = 16\nblockSize = 5\n"
+        "[video_writer]\nvideoFiles = disparity.avi\nrecordColor = off\n")
+    assert main(["run", "system.conf", "--no-shell"]) == 0
+    got = read_all(VideoSource(["disparity.avi"]))
+    assert len(got) == 4
+    d = cv2.cvtColor(got[-1].images[0], cv2.COLOR_BGR2GRAY)
+    assert np.median(d[10:-10, 30:-10]) == 6

@@ -234,3 +234,25 @@ def test_option_errors():
         VideoSink(["x.avi"], "FFV")
     with pytest.raises(BVSError, match="FRAME"):
         ImageSink(["out.png"])
+
+
+def test_video_loop(tmp_path):
+    sink = VideoSink([str(tmp_path / "v.avi")], "FFV1", 5)
+    for f in frames(3):
+        sink.write(0, f)
+    sink.close()
+    src = VideoSource([str(tmp_path / "v.avi")], loop=True)
+    src.open()
+    got = [src.read() for _ in range(7)]
+    src.close()
+    assert [g.counter for g in got] == [0, 1, 2, 0, 1, 2, 0]
+    np.testing.assert_array_equal(got[3].images[0], got[0].images[0])
+
+
+def test_mode_from_section_name():
+    from bvs.modules.CaptureCV import mode_from_section
+
+    assert CaptureCV("cap", section="video", videoFiles=["x.avi"]).mode == "video"
+    w = CaptureCV("vid", section="video_writer", numNodes=2)
+    assert w.mode == "record" and {"in1", "in2"} <= set(w.inputs) and "out1" not in w.outputs
+    assert mode_from_section("cameras") == "camera"

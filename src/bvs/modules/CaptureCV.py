@@ -6,8 +6,10 @@ A thin adapter over :mod:`bvs.capture`. ``mode`` picks the job:
   on ``out1..N``, with the frame counter on ``outFrame``;
 - ``record`` (video files) and ``save`` (numbered images) write the inputs ``in1..N``.
 
-Thesis figure 4.1 reads as ``cap(CaptureCV.video)`` with ``[video] mode = video`` and
-``vid(CaptureCV.video_writer).in1(ground.out1)`` with ``[video_writer] mode = record``.
+``mode = auto`` (the default) takes the mode from the config section name, so thesis
+figure 4.1 reads unchanged: ``cap(CaptureCV.video)`` reads videos and
+``vid(CaptureCV.video_writer).in1(ground.out1)`` records one (see
+:func:`mode_from_section`).
 """
 
 from __future__ import annotations
@@ -30,14 +32,33 @@ READ_MODES = ("camera", "video", "image")
 WRITE_MODES = ("record", "save")
 
 
+def mode_from_section(section: str) -> str:
+    """The mode of ``mode = auto``: guessed from the config section name, so thesis
+    figure 4.1 (``CaptureCV.video``, ``CaptureCV.video_writer``) reads unchanged.
+
+    Examples
+    --------
+    >>> [mode_from_section(s) for s in ("video", "video_writer", "images", "image_saver", "x")]
+    ['video', 'record', 'image', 'save', 'camera']
+    """
+    s = section.lower()
+    writing = any(w in s for w in ("writer", "record", "save", "output"))
+    if "image" in s or "save" in s:
+        return "save" if writing else "image"
+    if "video" in s or "record" in s:
+        return "record" if writing else "video"
+    return "camera"
+
+
 class CaptureCV(bvs.Module):
     """Frame source or sink with ``numNodes`` nodes (``out1..N`` or ``in1..N``)."""
 
     outFrame = bvs.Output(int, doc="frame counter of the frames just sent (reading modes)")
     inFrame = bvs.Input(int, doc="optional frame counter naming saved images (save mode)")
 
-    mode = bvs.Option(str, "camera", "camera, video, image (read) or record, save (write)",
-                      choices=READ_MODES + WRITE_MODES, mutable=False)
+    mode = bvs.Option(str, "auto", "camera, video, image (read) or record, save (write); "
+                      "auto: from the config section name", choices=("auto",) + READ_MODES +
+                      WRITE_MODES, mutable=False)
     numNodes = bvs.Option(int, 1, "number of nodes: outputs out1..N or inputs in1..N",
                           mutable=False)
     cameraIndex = bvs.Option(list[str], [], "per node: device index or stream URL "
@@ -69,6 +90,8 @@ class CaptureCV(bvs.Module):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
+        if self.mode == "auto":
+            self.mode = mode_from_section(self.section)
         if self.numNodes < 1:
             raise bvs.ConfigError(f"module {self.id!r}: numNodes must be >= 1, "
                                   f"not {self.numNodes}")
