@@ -229,3 +229,15 @@ def test_fisheye_model(shots, spec, rig, tmp_path):
     q2 = cv2.fisheye.undistortPoints(p2, c.camera_matrix_2, c.dist_coeffs_2, R=c.R2, P=c.P2)
     assert np.abs(q1[:, 0, 1] - q2[:, 0, 1]).max() < 0.5
     assert rectify_maps(c2)[0].shape == (H, W)
+
+
+def test_charuco_stereo_with_partial_views(rig):
+    spec = PatternSpec("charuco", (8, 6), 0.03)
+    shots = render_stereo_shots(rig, spec, 10, seed=5, distance=(0.35, 0.55))
+    d1 = [detect(a, spec) for a, _, _ in shots]
+    d2 = [detect(b, spec) for _, b, _ in shots]
+    assert any(d is not None and len(d) < 35 for d in d1 + d2)   # some boards partly seen
+    rep = calibrate_stereo(d1, d2, (W, H))
+    c = rep.calibration
+    assert c.rms < 0.5 and abs(c.baseline - 0.12) < 0.0012
+    assert abs(c.camera_matrix_1[0, 0] - rig.K1[0, 0]) < 0.01 * rig.K1[0, 0]

@@ -126,3 +126,44 @@ def test_thesis_figure_4_1_style_config(tmp_path, monkeypatch):
     assert len(got) == 4
     d = cv2.cvtColor(got[-1].images[0], cv2.COLOR_BGR2GRAY)
     assert np.median(d[10:-10, 30:-10]) == 6
+
+
+def test_sigterm_leaves_a_playable_recording(tmp_path):
+    """An endless system (looping video -> recorder) stopped by SIGTERM finalises the file."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    rng = np.random.default_rng(3)
+    frames = [cv2.GaussianBlur((rng.random((48, 64, 3)) * 255).astype(np.uint8), (0, 0), 2)
+              for _ in range(4)]
+    sink = VideoSink([str(tmp_path / "src.avi")], "FFV1", 10)
+    for f in frames:
+        sink.write(0, f)
+    sink.close()
+    (tmp_path / "loop.conf").write_text(
+        "[bvs]\nmodules = cap(CaptureCV.video)\nmodules += rec(CaptureCV.recorder).in1(cap.out1)\n"
+        "minRoundTime = 0.01\nlogStatistics = off\n"
+        "[video]\nvideoFiles = src.avi\nloop = on\n"
+        "[recorder]\nmode = record\nvideoFiles = out.avi\n")
+    script = Path(sys.executable).parent / "bvs"
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
+    proc = subprocess.Popen([*cmd, "run", "loop.conf", "--no-shell"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not (tmp_path / "out.avi").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.5)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    got = read_all(VideoSource([str(tmp_path / "out.avi")]))
+    assert len(got) > 4                               # looped at least once
+    for k, fs in enumerate(got):
+        np.testing.assert_array_equal(fs.images[0], frames[k % 4])
