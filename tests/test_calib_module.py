@@ -89,6 +89,9 @@ def test_calibrate_from_saved_shots_then_shutdown(tmp_path, shots):
     mod = make(tmp_path, useSavedImages=True, shotDirectory=str(d))
     mod.setup()
     assert mod.execute() == bvs.Status.SHUTDOWN
+    report = mod.report
+    assert mod.execute() == bvs.Status.SHUTDOWN     # drain round: no second calibration
+    assert mod.report is report
     c = load_calibration(tmp_path / "cal" / "stereoCalibration.yml")
     assert abs(c.camera_matrix_1[0, 0] - 520) < 5.2 and c.rms < 0.5
     assert len(mod.report.kept) >= 8
@@ -99,6 +102,12 @@ def test_saved_shots_missing_is_an_error(tmp_path):
     mod.setup()
     with pytest.raises(BVSError, match="shots"):
         mod.execute()
+
+
+def test_require_calibration(tmp_path):
+    mod = make(tmp_path, requireCalibration=True)
+    with pytest.raises(BVSError, match="stereoCalibration.yml.*not found"):
+        mod.setup()
 
 
 def test_manual_shots(tmp_path, shots):

@@ -79,6 +79,8 @@ class CalibrationCV(bvs.Module):
     detectionScale = bvs.Option(float, 0.5, "scale of the fast live detection pass",
                                 mutable=False)
     takeShot = bvs.Option(bool, False, "set to 1 to take a shot now (manual mode)")
+    requireCalibration = bvs.Option(bool, False, "a missing calibration file is an error "
+                                    "(instead of calibrating live)", mutable=False)
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -91,6 +93,7 @@ class CalibrationCV(bvs.Module):
         self.guide: CalibrationGuide | None = None
         self._last_shot = -np.inf
         self._shot_requested = False
+        self._offline_done = False
 
     # -- paths ------------------------------------------------------------------
 
@@ -113,6 +116,9 @@ class CalibrationCV(bvs.Module):
             self.calib = load_calibration(self.calibration_path)
             self.log.info("using calibration %s (%dx%d, RMS %.3f px)", self.calibration_path,
                           *self.calib.image_size, self.calib.rms)
+        elif self.requireCalibration:
+            raise BVSError(f"{self.calibration_path}: calibration file not found (module "
+                           f"{self.id!r} has requireCalibration = on; calibrate first)")
         else:
             self.log.info("no calibration file %s: calibrating live (%s)",
                           self.calibration_path,
@@ -125,7 +131,9 @@ class CalibrationCV(bvs.Module):
 
     def execute(self) -> bvs.Status:
         if self.useSavedImages:
-            self.calibrate_from_saved()
+            if not self._offline_done:   # the framework drains one more round after SHUTDOWN
+                self._offline_done = True
+                self.calibrate_from_saved()
             return bvs.Status.SHUTDOWN
         frames = [self.inputs[f"in{i}"].receive() for i in range(1, self.numNodes + 1)]
         if any(f is None for f in frames):
