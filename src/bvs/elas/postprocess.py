@@ -175,10 +175,12 @@ def _amean_line(src, dst, n, lo, hi):
             if j < 0 or j >= n:
                 continue
             x = src[j]
-            wgt = 4.0 - abs(x - c)
-            if wgt > 0 and x >= 0:
-                sw += wgt
-                s += wgt * x
+            if x < 0:
+                continue
+            delta = abs(x - c)
+            wgt = (1.0 if delta < 2.0 else 0.0) + (1.0 if delta < 8.0 else 0.0)
+            sw += wgt
+            s += wgt * x
         dst[i] = s / sw
 
 
@@ -200,9 +202,14 @@ AMEAN_TAPS = (-4, 3)
 
 
 def adaptive_mean(d: np.ndarray) -> np.ndarray:
-    """Stage 13: separable 8-tap mean weighted by ``max(0, 4 - |d_neighbour - d_centre|)``.
+    """Stage 13: separable 8-tap adaptive mean.
 
-    Horizontal pass, then vertical; invalid pixels neither change nor contribute.
+    Each valid pixel becomes ``sum(w_k d_k) / sum(w_k)`` over the taps ``k = -4..3`` of its
+    row (then, on that result, of its column), with the weight of a valid neighbour
+    ``w = [|d_k - d_0| < 2] + [|d_k - d_0| < 8]`` (2, 1 or 0). These weights were measured
+    on the oracle (applying this filter to the reference's raw right map reproduces its
+    post-processed one exactly); reference/elas.md's ``max(0, 4 - |delta|)`` does not.
+    Invalid pixels neither change nor contribute.
 
     Examples
     --------
