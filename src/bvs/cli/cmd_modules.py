@@ -6,6 +6,7 @@ import argparse
 import os
 
 from ..config import Config
+from ..connector import type_name
 from ..loader import Loader
 
 
@@ -34,8 +35,12 @@ def describe(cls) -> str:
     doc = (cls.__doc__ or "").strip().splitlines()
     lines = [f"{cls.__name__}: {doc[0] if doc else ''}"]
     lines.append("  connectors:")
-    for c in cls.declared_connectors():
-        lines.append(f"    {c.name:<16} {c.direction:<7} {c.type_name():<22} {c.doc}")
+    try:  # an instance with default options also shows connectors made in __init__
+        ports = list(cls("describe").describe_connectors())
+    except Exception:
+        ports = cls.declared_connectors()
+    for c in ports:
+        lines.append(f"    {c.name:<16} {c.direction:<7} {type_name(c.type):<22} {c.doc}")
     lines.append("  options:")
     for o in cls.declared_options():
         lines.append(f"    {o.name:<20} {o.type_name():<10} default={o.default!r:<12} {o.doc}")
