@@ -187,6 +187,8 @@ def convert(value: Value, tp: Any, what: str = "option") -> Any:
             return float(value)
         if tp is object or isinstance(value, tp):
             return value
+        if tp is str and isinstance(value, int | float):
+            return str(value)
         raise ConfigError(f"{what}: expected {tp.__name__}, got {value!r}")
     try:
         if tp is bool:
