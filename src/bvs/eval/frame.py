@@ -1,0 +1,151 @@
+"""One labelled frame: disparity → ground detection → confusion curve → figures,
+with an on-disk cache of the per-frame result."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import ground
+from ..dataset import Dataset, DatasetError, layout
+from .metrics import METRIC_KEYS, Curve, confusion_curve, frame_metrics
+from .sources import disparity_for
+
+__all__ = ["FrameResult", "Settings", "block_counts", "evaluate_frame", "frame_curve"]
+
+CACHE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything that decides a frame's result (and its cache key)."""
+
+    stereo: str = "gt"
+    block_size: int = ground.DEFAULT_BLOCK_SIZE
+    max_deviation: float = float(ground.DEFAULT_MAX_DEVIATION)
+    min_valid_fraction: float = ground.DEFAULT_MIN_VALID_FRACTION
+    stereo_params: dict[str, Any] = field(default_factory=dict)
+
+    def key(self) -> str:
+        blob = json.dumps({"v": CACHE_VERSION, **asdict(self)}, sort_keys=True, default=str)
+        return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+
+@dataclass
+class FrameResult:
+    """Per-frame outcome; block arrays suffice to rebuild masks and curves."""
+
+    video: str
+    frame: int
+    metrics: dict[str, float]
+    shape: tuple[int, int]
+    critical: np.ndarray       # (ny, nx) block critical thresholds
+    positives: np.ndarray      # (ny, nx) labelled pixels per block (edge strips included)
+    pixels: np.ndarray         # (ny, nx) pixels per block
+    cached: bool = False
+
+    def curve(self) -> Curve:
+        return confusion_curve(self.critical, self.positives, self.pixels)
+
+    def prediction(self, threshold: float, block_size: int) -> np.ndarray:
+        return ground.expand_blocks(self.critical <= threshold, self.shape, block_size)
+
+
+def block_counts(values: np.ndarray, block_size: int) -> np.ndarray:
+    """Sum of ``values`` over each block, the edge strips counted with their adjacent
+    block (as :func:`bvs.ground.expand_blocks` assigns them)."""
+    v = np.asarray(values, dtype=np.float64)
+    h, w = v.shape
+    row0, ny, nx = ground.block_grid((h, w), block_size)
+    rows = np.r_[0, row0 + block_size * np.arange(1, ny)]
+    cols = block_size * np.arange(nx)
+    return np.add.reduceat(np.add.reduceat(v, rows, axis=0), cols, axis=1)
+
+
+def frame_curve(score_blocks: np.ndarray, truth: np.ndarray, block_size: int
+                ) -> tuple[Curve, np.ndarray, np.ndarray]:
+    """Confusion curve of a block-constant score against a pixel label, at block level
+    (exactly the pixel-level curve, ~1000x fewer entries)."""
+    pos = block_counts(truth.astype(np.float64), block_size)
+    pix = block_counts(np.ones(truth.shape), block_size)
+    return confusion_curve(score_blocks, pos, pix), pos, pix
+
+
+def _stamp(paths: list[Path]) -> str:
+    parts = []
+    for p in paths:
+        try:
+            st = os.stat(p)
+            parts.append(f"{p.name}:{st.st_size}:{st.st_mtime_ns}")
+        except OSError:
+            parts.append(f"{p.name}:-")
+    return "|".join(parts)
+
+
+def _inputs(root: Path, video: str, frame: int, stereo: str) -> list[Path]:
+    paths = [layout.label_path(root, video, frame)]
+    if stereo == "gt":
+        paths.append(layout.gt_disparity_path(root, video, frame))
+    elif stereo == "precomputed":
+        paths.append(layout.disparity_path(root, video, frame))
+    else:
+        paths += [layout.left_path(root, video, frame), layout.right_path(root, video, frame)]
+    return paths
+
+
+def cache_path(cache_dir: Path, video: str, frame: int) -> Path:
+    return Path(cache_dir, video, f"frame_{frame:05d}.npz")
+
+
+def _load_cached(path: Path, stamp: str, video: str, frame: int) -> FrameResult | None:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["stamp"]) != stamp:
+                return None
+            metrics = dict(zip(METRIC_KEYS, (float(x) for x in z["metrics"]), strict=True))
+            return FrameResult(video, frame, metrics, tuple(int(x) for x in z["shape"]),
+                               z["critical"], z["positives"], z["pixels"], cached=True)
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def _save(path: Path, res: FrameResult, stamp: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
+    np.savez(tmp, stamp=np.array(stamp), metrics=np.array([res.metrics[k] for k in METRIC_KEYS]),
+             shape=np.array(res.shape), critical=res.critical, positives=res.positives,
+             pixels=res.pixels)
+    os.replace(tmp, path)
+
+
+def evaluate_frame(root: str | os.PathLike, video: str, frame: int, settings: Settings,
+                   cache_dir: str | os.PathLike | None = None) -> FrameResult:
+    """Evaluate one labelled frame (thesis 4.3), using and filling the cache if given."""
+    root = Path(root)
+    stamp = _stamp(_inputs(root, video, frame, settings.stereo))
+    cpath = cache_path(Path(cache_dir), video, frame) if cache_dir is not None else None
+    if cpath is not None and cpath.is_file():
+        hit = _load_cached(cpath, stamp, video, frame)
+        if hit is not None:
+            return hit
+    ds = Dataset(root)
+    truth = ds.label(video, frame)
+    disparity = disparity_for(ds, video, frame, settings.stereo, settings.stereo_params)
+    if disparity.shape != truth.shape:
+        raise DatasetError(f"{layout.label_path(root, video, frame)}: label is "
+                           f"{truth.shape[1]}x{truth.shape[0]} but the {settings.stereo} "
+                           f"disparity is {disparity.shape[1]}x{disparity.shape[0]}")
+    r = ground.detect(disparity, settings.block_size, settings.max_deviation,
+                      settings.min_valid_fraction)
+    curve, pos, pix = frame_curve(r.critical, truth, settings.block_size)
+    res = FrameResult(video, frame, frame_metrics(curve, settings.max_deviation), r.shape,
+                      r.critical, pos, pix)
+    if cpath is not None:
+        _save(cpath, res, stamp)
+    return res

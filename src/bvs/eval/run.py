@@ -1,0 +1,225 @@
+"""``bvs.eval.evaluate``: the thesis evaluation (section 4.3) of a whole dataset."""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import ground
+from ..dataset import Dataset, DatasetError, require
+from .aggregate import aggregate, json_safe
+from .frame import FrameResult, Settings, evaluate_frame
+from .sources import SOURCES
+from .tables import table_csv, table_md
+
+__all__ = ["evaluate", "parse_settings", "write_report"]
+
+log = logging.getLogger("bvs.eval")
+
+#: ``--set ground.NAME=value`` names (module option spellings accepted too).
+GROUND_NAMES = {
+    "block_size": "block_size", "blocksize": "block_size",
+    "max_deviation": "max_deviation", "maxdeviation": "max_deviation",
+    "max_deviation_degrees": "max_deviation_degrees",
+    "maxdeviationdegrees": "max_deviation_degrees",
+    "min_valid_fraction": "min_valid_fraction", "minvalidfraction": "min_valid_fraction",
+}
+
+
+def _literal(text: str) -> Any:
+    low = text.strip().lower()
+    if low in ("true", "on", "yes"):
+        return True
+    if low in ("false", "off", "no"):
+        return False
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text.strip()
+
+
+def parse_settings(assignments: list[str] | None, stereo: str = "gt") -> dict[str, Any]:
+    """Turn ``["ground.block_size=16", "elas.disp_max=128"]`` into :func:`evaluate`
+    keyword arguments (``stereo_params`` for ``elas.*`` / ``sgbm.*`` / ``stereo.*``).
+
+    Examples
+    --------
+    >>> parse_settings(["ground.blockSize=16", "elas.disp_max=128"], "elas")
+    {'block_size': 16, 'stereo_params': {'disp_max': 128}}
+    """
+    out: dict[str, Any] = {}
+    params: dict[str, Any] = {}
+    for item in assignments or ():
+        key, sep, value = item.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not sep or not dot or not name:
+            raise DatasetError(f"--set {item!r}: expected SECTION.NAME=VALUE "
+                               "(e.g. ground.block_size=16, elas.disp_max=128)")
+        section = section.lower()
+        if section == "ground":
+            target = GROUND_NAMES.get(name.lower())
+            if target is None:
+                raise DatasetError(f"--set {item!r}: unknown ground option {name!r}; known: "
+                                   "block_size, max_deviation, max_deviation_degrees, "
+                                   "min_valid_fraction")
+            out[target] = _literal(value)
+        elif section in ("elas", "sgbm", "stereo"):
+            if section != "stereo" and section != stereo:
+                raise DatasetError(f"--set {item!r}: {section} parameters need "
+                                   f"--stereo {section} (got --stereo {stereo})")
+            params[name] = _literal(value)
+        else:
+            raise DatasetError(f"--set {item!r}: unknown section {section!r}; use ground., "
+                               "elas. or sgbm.")
+    if params:
+        out["stereo_params"] = params
+    return out
+
+
+def _worker(args: tuple) -> FrameResult:
+    return evaluate_frame(*args)
+
+
+def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *,
+             stereo: str = "gt", block_size: int = ground.DEFAULT_BLOCK_SIZE,
+             max_deviation: float = ground.DEFAULT_MAX_DEVIATION,
+             max_deviation_degrees: float | None = None,
+             min_valid_fraction: float = ground.DEFAULT_MIN_VALID_FRACTION,
+             stereo_params: dict[str, Any] | None = None, videos: list[str] | None = None,
+             workers: int = 1, progress: bool = True, cache: bool = True,
+             plots: bool = True, return_frames: bool = False) -> dict[str, Any]:
+    """Evaluate the ground detection on every labelled frame of a dataset (thesis 4.3).
+
+    Parameters
+    ----------
+    dataset : path
+        Dataset folder in the thesis layout (:mod:`bvs.dataset.layout`); checked first,
+        failing fast with the ``bvs dataset check`` messages.
+    out : path, optional
+        Output folder: ``results.json``, ``table.md``, ``table.csv``,
+        ``plots/roc_pr_grid.png``, ``examples/`` and the per-frame ``cache/``.
+        Without it nothing is written (and nothing cached).
+    stereo : {"elas", "sgbm", "precomputed", "gt"}
+        Disparity source: ELAS with the thesis' StereoELAS settings, OpenCV SGBM
+        3-way, ``meta/disparities`` or ``meta/gt_disparity``.
+    block_size, max_deviation, min_valid_fraction : ground detection settings
+        (:func:`bvs.ground.detect`); ``max_deviation`` is also the fixed threshold of
+        F0.5, F1 and accuracy. ``max_deviation_degrees`` overrides it when given.
+    stereo_params : dict, optional
+        Parameter overrides for ELAS (:class:`bvs.elas.Params` names) or SGBM.
+    videos : list of str, optional
+        Only these videos (default: all of the dataset).
+    workers : int
+        Processes; 1 runs in this process.
+    progress : bool
+        Show a tqdm progress bar.
+    cache : bool
+        Reuse per-frame results under ``out/cache/`` (keyed by the settings and the
+        input files' size and time); re-plotting then recomputes nothing.
+    plots : bool
+        Write the plots and examples.
+    return_frames : bool
+        Also return the :class:`FrameResult` list under the key ``"frames"``.
+
+    Returns
+    -------
+    dict
+        The ``results.json`` content (``videos``, ``overall``, ``config``).
+    """
+    if stereo not in SOURCES:
+        raise DatasetError(f"unknown stereo source {stereo!r}; one of {', '.join(SOURCES)}")
+    if max_deviation_degrees is not None:
+        max_deviation = float(np.deg2rad(max_deviation_degrees))
+    settings = Settings(stereo=stereo, block_size=int(block_size),
+                        max_deviation=float(max_deviation),
+                        min_valid_fraction=float(min_valid_fraction),
+                        stereo_params=dict(stereo_params or {}))
+    if settings.block_size < 2:
+        raise DatasetError(f"ground.block_size must be >= 2, got {block_size}")
+    root = Path(dataset)
+    require(root, stereo, videos)
+    ds = Dataset(root, videos)
+    names = ds.videos
+    tasks = [(n, f) for n in names for f in ds.labelled(n)]
+    if not tasks:
+        raise DatasetError(f"{root}: no labelled frames")
+    out_dir = Path(out) if out is not None else None
+    cache_dir = (out_dir / "cache" / settings.key()) if (out_dir is not None and cache) else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None)
+            for v, f in tasks]
+    results = _run(jobs, workers, progress)
+    order = {t: i for i, t in enumerate(tasks)}
+    results.sort(key=lambda r: order[(r.video, r.frame)])
+    hits = sum(r.cached for r in results)
+    if hits:
+        log.info("%d of %d frames from the cache", hits, len(results))
+    config = {
+        "stereo": stereo, "block_size": settings.block_size,
+        "max_deviation": settings.max_deviation,
+        "max_deviation_degrees": float(np.rad2deg(settings.max_deviation)),
+        "min_valid_fraction": settings.min_valid_fraction,
+        "fixed_threshold": settings.max_deviation,
+        "stereo_params": settings.stereo_params,
+        "elas_preset": "thesis" if stereo == "elas" else None,
+        "dataset": str(root.resolve()), "videos": names, "frames": len(results),
+        "threshold_sweep": "every distinct critical-threshold value",
+        "auc_roc_rule": "trapezoid", "auc_pr_rule": "step (average precision)",
+        "best": "maximum over thresholds per frame, each figure separately",
+        "std": "population (ddof=0) over frames; overall.std = mean of per-video std",
+        "tpr": "TP/(TP+FN) (thesis eq. 4.5 misprints TP/(TP+FP))",
+    }
+    res = aggregate([(r.video, r.metrics) for r in results], names, config)
+    if out_dir is not None:
+        write_report(res, results, ds, out_dir, plots=plots)
+    if return_frames:
+        res["frames"] = results
+    return res
+
+
+def _run(jobs: list[tuple], workers: int, progress: bool) -> list[FrameResult]:
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs), unit="frame", desc="bvs eval", disable=not progress)
+    results: list[FrameResult] = []
+    try:
+        if workers <= 1 or len(jobs) == 1:
+            for job in jobs:
+                results.append(_worker(job))
+                bar.update()
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with ctx.Pool(min(workers, len(jobs))) as pool:
+                for r in pool.imap_unordered(_worker, jobs, chunksize=1):
+                    results.append(r)
+                    bar.update()
+    finally:
+        bar.close()
+    return results
+
+
+def write_report(results: dict[str, Any], frames: list[FrameResult], dataset: Dataset,
+                 out: str | os.PathLike, plots: bool = True) -> None:
+    """Write ``results.json``, ``table.md``, ``table.csv`` and (``plots``) the figures."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    clean = json_safe({k: v for k, v in results.items() if k != "frames"})
+    (out / "results.json").write_text(json.dumps(clean, indent=2, ensure_ascii=False) + "\n")
+    (out / "table.md").write_text(table_md(clean))
+    (out / "table.csv").write_text(table_csv(clean))
+    if plots:
+        from .plots import plot_examples, plot_roc_pr_grid
+
+        cfg = results["config"]
+        plot_roc_pr_grid(frames, cfg["videos"], out / "plots" / "roc_pr_grid.png")
+        plot_examples(frames, dataset, out / "examples", cfg["block_size"],
+                      cfg["max_deviation"])

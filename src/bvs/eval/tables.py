@@ -1,0 +1,83 @@
+"""``table.md`` and ``table.csv`` in the column layout of thesis figures 4.14 and 4.15.
+
+Columns, in the thesis' order: Name | ∫ROC | ∫PR | F̂0.5 | F0.5 | F̂1 | F1 | Accuracy |
+Accuracy. A hat (and the first Accuracy column) is the best threshold of each frame,
+no hat (and the second Accuracy column) the fixed threshold. Rows: one per video, then
+x̄ (mean over videos); the means table adds the frame-weighted mean below it.
+Means are printed with 3 decimals (fig. 4.14), standard deviations with 4 (fig. 4.15).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from typing import Any
+
+from .metrics import METRIC_KEYS
+
+__all__ = ["HEADER", "table_csv", "table_md"]
+
+HEADER = ("Name", "∫ROC", "∫PR", "F̂0.5", "F0.5", "F̂1", "F1", "Accuracy", "Accuracy")
+
+
+def _fmt(x: Any, digits: int) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    return f"{x:.{digits}f}"
+
+
+def _rows(results: dict[str, Any], stat: str) -> list[tuple[str, dict[str, Any]]]:
+    rows = [(name, v[stat]) for name, v in results["videos"].items()]
+    rows.append(("x̄", results["overall"][stat]))
+    if stat == "mean":
+        rows.append(("x̄ (frame-weighted)", results["overall"]["frame_weighted_mean"]))
+    return rows
+
+
+def _md_table(rows: list[tuple[str, dict[str, Any]]], digits: int) -> list[str]:
+    width = max([len(HEADER[0])] + [len(n) for n, _ in rows])
+    lines = ["| " + " | ".join([HEADER[0].ljust(width), *HEADER[1:]]) + " |",
+             "|" + "|".join(["-" * (width + 2)] + ["-" * (len(h) + 2) for h in HEADER[1:]])
+             + "|"]
+    for name, vals in rows:
+        cells = [_fmt(vals.get(k), digits).rjust(len(h)) for k, h in zip(METRIC_KEYS,
+                                                                           HEADER[1:],
+                                                                           strict=True)]
+        lines.append("| " + " | ".join([name.ljust(width), *cells]) + " |")
+    return lines
+
+
+def table_md(results: dict[str, Any]) -> str:
+    """Both tables as Markdown (figure 4.14 means, figure 4.15 standard deviations)."""
+    cfg = results.get("config", {})
+    t = cfg.get("max_deviation")
+    fixed = f"t = {t:.4f} rad" if isinstance(t, float) else "the fixed threshold"
+    lines = [f"# Accessible section evaluation: {cfg.get('dataset', '')}", "",
+             f"Disparity: `{cfg.get('stereo', '?')}`, block size {cfg.get('block_size', '?')},"
+             f" fixed threshold {fixed}. F̂ and the first Accuracy column: best threshold per"
+             " frame; F and the second Accuracy column: fixed threshold. ∫ROC: trapezoidal"
+             " rule; ∫PR: step rule (average precision).", "",
+             "## Per-video means (thesis figure 4.14)", ""]
+    lines += _md_table(_rows(results, "mean"), 3)
+    lines += ["", "## Per-video standard deviations (thesis figure 4.15)", "",
+              "x̄ is the mean of the per-video standard deviations, as in the thesis.", ""]
+    lines += _md_table(_rows(results, "std"), 4)
+    counts = ", ".join(f"{n}: {v['frames']}" for n, v in results["videos"].items())
+    lines += ["", f"Labelled frames per video: {counts}.", ""]
+    return "\n".join(lines)
+
+
+def table_csv(results: dict[str, Any]) -> str:
+    """One CSV: ``table`` (mean/std), ``name``, ``frames`` and the eight columns in the
+    thesis' order under their ``results.json`` keys; full precision."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["table", "name", "frames", *METRIC_KEYS])
+    total = sum(v["frames"] for v in results["videos"].values())
+    for stat in ("mean", "std"):
+        for name, vals in _rows(results, stat):
+            frames = results["videos"][name]["frames"] if name in results["videos"] else total
+            w.writerow([stat, name, frames, *("" if vals.get(k) is None else repr(vals[k])
+                                              for k in METRIC_KEYS)])
+    return buf.getvalue()
