@@ -1,0 +1,113 @@
+"""``make demo``: the thesis pipeline (figure 4.1) end to end on a synthetic sample.
+
+1. Render a small sample with ``bvs sim`` (2 videos x 90 frames at 514x384),
+   cached under ``data/sample/``.
+2. Run ``examples/ground_detection.conf`` headless: capture, rectification,
+   ELAS, ground detection, and a video of the result.
+3. Evaluate the detector on the sample with ELAS disparities (``bvs eval``).
+4. Print where everything went and the x̄ row of the results table.
+
+Run from the repository root: ``python -m bvs.demo``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+SAMPLE_VIDEOS = ["sidewalk", "flower_box"]
+FRAMES = 90
+SCALE = 0.5
+# Thesis figure 4.14, row x̄, in the order of KEYS.
+THESIS_MEAN = (0.852, 0.753, 0.873, 0.861, 0.842, 0.828, 0.837, 0.784)
+KEYS = [("auc_roc", "∫ROC"), ("auc_pr", "∫PR"), ("f05_best", "F̂0.5"), ("f05_fixed", "F0.5"),
+        ("f1_best", "F̂1"), ("f1_fixed", "F1"), ("acc_best", "Acc best"),
+        ("acc_fixed", "Acc π/8")]
+
+
+def _say(msg: str) -> None:
+    print(f"[demo] {msg}", flush=True)
+
+
+def make_sample(sample: Path) -> None:
+    """Render the sample once; later runs reuse it."""
+    from .sim import generate
+
+    if (sample / "videos.txt").exists() and (sample / "calib.yml").exists():
+        _say(f"using the cached sample in {sample}")
+        return
+    _say(f"rendering {len(SAMPLE_VIDEOS)} synthetic walks x {FRAMES} frames into {sample}")
+    generate(sample, videos=SAMPLE_VIDEOS, frames=FRAMES, scale=SCALE, seed=0)
+
+
+def run_pipeline(conf: Path, out: Path) -> Path:
+    """Run the figure 4.1 config headless; return the video path."""
+    import cv2
+    import numpy as np
+
+    from .framework import BVS
+
+    video = out / "ground_detection.avi"
+    with BVS(config=str(conf), overrides=[f"video_writer.videoFiles={video}"]) as system:
+        ground = system.module("ground")
+        snapshot = None
+        while not system.stopped:
+            if system.step(1) == 0:
+                break
+            if system.info.round == 45 and ground.out1.value is not None:
+                snapshot = np.array(ground.out1.value)
+        rounds = system.info.round
+    if snapshot is not None:
+        cv2.imwrite(str(out / "ground_detection_frame.png"), snapshot)
+    _say(f"pipeline ran {rounds} rounds")
+    return video
+
+
+def main() -> int:
+    root = Path.cwd()
+    sample = root / "data" / "sample"
+    out = root / "out" / "demo"
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+
+    make_sample(sample)
+    t1 = time.perf_counter()
+
+    _say("running examples/ground_detection.conf (thesis figure 4.1) headless")
+    video = run_pipeline(root / "examples" / "ground_detection.conf", out)
+    t2 = time.perf_counter()
+
+    from .eval import evaluate
+
+    _say("evaluating the ground detection with ELAS disparities (bvs eval)")
+    results = evaluate(sample, out / "eval", stereo="elas", workers=min(2, os.cpu_count() or 1))
+    t3 = time.perf_counter()
+
+    mean = results["overall"]["mean"]
+    weighted = results["overall"].get("frame_weighted_mean", {})
+    print()
+    print(f"video of the pipeline output : {video}")
+    print(f"one frame of it              : {out / 'ground_detection_frame.png'}")
+    print(f"results table                : {out / 'eval' / 'table.md'} (and table.csv)")
+    print(f"results as JSON              : {out / 'eval' / 'results.json'}")
+    print(f"ROC/PR curves                : {out / 'eval' / 'plots' / 'roc_pr_grid.png'}")
+    print(f"best/worst frame examples    : {out / 'eval' / 'examples'}")
+    print()
+    header = " | ".join(f"{label:>8}" for _, label in KEYS)
+    print(f"{'':<22}| {header}")
+    print(f"{'x̄ (mean over videos)':<22}| " + " | ".join(f"{mean[k]:8.3f}" for k, _ in KEYS))
+    if weighted:
+        print(f"{'frame-weighted mean':<22}| "
+              + " | ".join(f"{weighted[k]:8.3f}" for k, _ in KEYS))
+    print(f"{'thesis x̄ (Flower-Box)':<22}| " + " | ".join(
+        f"{v:8.3f}" for v in THESIS_MEAN))
+    print()
+    _say(f"done in {t3 - t0:.0f} s (sample {t1 - t0:.0f} s, pipeline {t2 - t1:.0f} s, "
+         f"evaluation {t3 - t2:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
