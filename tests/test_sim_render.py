@@ -155,3 +155,30 @@ def test_camera_pitch_roll_oscillate_and_leveled_is_level():
     lev = [np.degrees(render_frame("sidewalk_leveled", k, scale=0.05).pose[2])
            for k in range(0, 60, 5)]
     assert np.abs(lev).max() < 6
+
+
+def test_view_culling_does_not_change_the_image():
+    """Tile binning of culled primitives gives the same pixels as testing every primitive."""
+    from bvs.sim.frame import _rig, _scene
+
+    sc, walk, phases = _scene("sidewalk", 0)
+    rig = _rig(SCALE, False)
+    prims, mats, corners = sc.pack(3.0)
+    pos, yaw, pitch, roll = walk.pose(3.0, phases)
+    R = camera_rotation(yaw, pitch, roll)
+    rays = pinhole_rays(rig.K1, rig.size)
+    kw = dict(sun=sc.sun, ambient=sc.ambient, sky=sc.sky)
+    culled = render_view(prims, mats, corners, rays, R, pos, rig.K1, **kw)
+    full = render_view(prims, mats, corners, rays, R, pos, rig.K1, cull=False, **kw)
+    for a, b in zip(culled, full):
+        np.testing.assert_array_equal(a, b)
+    # a distorted camera: conservative rectangles through the undistorted ray positions
+    raw = _rig(SCALE, True)
+    rays = raw.rays.get("L")
+    if rays is None:
+        from bvs.sim.camera import undistorted_rays
+        rays = undistorted_rays(raw.K1, raw.D1, raw.size)
+    culled = render_view(prims, mats, corners, rays, R, pos, raw.K1, distorted=True, **kw)
+    full = render_view(prims, mats, corners, rays, R, pos, raw.K1, cull=False, **kw)
+    for a, b in zip(culled, full):
+        np.testing.assert_array_equal(a, b)

@@ -23,7 +23,8 @@ class Frame:
     ``left``/``right`` are the 8-bit grey views as written to disk (unrectified and
     distorted for a raw rig). ``disparity`` is the ground-truth disparity of the
     (rectified) left view, ``f·B/Z`` (float32, 0 where the ray hits the sky);
-    ``disparity_right`` the same for the right view (``d_R(x - d) = d`` where visible).
+    ``disparity_right`` the same for the right view (``d_R(x - d) = d`` where visible;
+    for a raw rig only with ``rectified=True``, else None).
     ``walkable`` marks walkable surface pixels, ``label`` the accessible section (0/255).
     ``rect_left``/``rect_right`` are the views rendered directly with the rectified
     cameras of a raw rig (only with ``rectified=True``).
@@ -34,7 +35,7 @@ class Frame:
     left: np.ndarray
     right: np.ndarray
     disparity: np.ndarray
-    disparity_right: np.ndarray
+    disparity_right: np.ndarray | None
     walkable: np.ndarray
     label: np.ndarray
     pose: tuple
@@ -119,22 +120,24 @@ def render_frame(video: str, frame: int, *, scale: float = 0.5, seed: int = 0,
     common = dict(sun=scene.sun, ambient=scene.ambient, sky=scene.sky)
     fB = rig.fx * rig.baseline
 
-    def view(key, rot, origin, K, margin=2.0):
+    def view(key, rot, origin, K, distorted=False):
         return render_view(prims, mats, corners, _rays(rig, key), rot, origin, K,
-                           cull_margin=margin, **common)
+                           distorted=distorted, **common)
 
     c2 = pos + Rwc @ rig.right_center()
-    raw_margin = 0.12 * max(rig.size)
     if raw:
-        aL, _, _ = view("L", Rwc, pos, rig.K1, raw_margin)
-        aR, _, _ = view("R", Rwc @ rig.R.T, c2, rig.K2, raw_margin)
+        aL, _, _ = view("L", Rwc, pos, rig.K1, True)
+        aR, _, _ = view("R", Rwc @ rig.R.T, c2, rig.K2, True)
         rL, dL, wL = view("rL", Rwc @ rig.R1.T, pos, rig.P1)
-        rR, dR, _ = view("rR", Rwc @ rig.R.T @ rig.R2.T, c2, rig.P2)
+        rR = dR = None
+        if rectified:
+            rR, dR, _ = view("rR", Rwc @ rig.R.T @ rig.R2.T, c2, rig.P2)
     else:
         aL, dL, wL = view("L", Rwc, pos, rig.K1)
         aR, dR, _ = view("R", Rwc, c2, rig.K2)
     disp = np.where(dL > 0, fB / np.maximum(dL, 1e-6), 0).astype(np.float32)
-    disp_r = np.where(dR > 0, fB / np.maximum(dR, 1e-6), 0).astype(np.float32)
+    disp_r = None if dR is None else np.where(dR > 0, fB / np.maximum(dR, 1e-6), 0).astype(
+        np.float32)
     walkable = (wL > 0) & (dL > 0)
     label = accessible_section(walkable).astype(np.uint8) * 255
 

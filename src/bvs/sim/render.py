@@ -159,16 +159,52 @@ def _surface(p, face, hx, hy, hz):
     return ex / r, 0.0, ez / r, math.atan2(ez, ex) * r, hy - p[4], 0
 
 
+TILE = 16
+
+
+@njit(cache=True, nogil=True)
+def bin_tiles(ranges, h, w, tile):
+    """Primitive lists per ``tile x tile`` pixel block (CSR: ``offsets``, ``indices``)."""
+    ty = (h + tile - 1) // tile
+    tx = (w + tile - 1) // tile
+    counts = np.zeros(ty * tx + 1, np.int64)
+    n = ranges.shape[0]
+    for k in range(n):
+        r0 = max(ranges[k, 0], 0)
+        r1 = min(ranges[k, 1], h - 1)
+        c0 = max(ranges[k, 2], 0)
+        c1 = min(ranges[k, 3], w - 1)
+        if r0 > r1 or c0 > c1:
+            continue
+        for a in range(r0 // tile, r1 // tile + 1):
+            for b in range(c0 // tile, c1 // tile + 1):
+                counts[a * tx + b + 1] += 1
+    offsets = np.cumsum(counts)
+    fill = offsets[:-1].copy()
+    indices = np.empty(offsets[-1], np.int64)
+    for k in range(n):
+        r0 = max(ranges[k, 0], 0)
+        r1 = min(ranges[k, 1], h - 1)
+        c0 = max(ranges[k, 2], 0)
+        c1 = min(ranges[k, 3], w - 1)
+        if r0 > r1 or c0 > c1:
+            continue
+        for a in range(r0 // tile, r1 // tile + 1):
+            for b in range(c0 // tile, c1 // tile + 1):
+                indices[fill[a * tx + b]] = k
+                fill[a * tx + b] += 1
+    return offsets, indices
+
+
 @njit(cache=True, nogil=True, parallel=True)
-def trace(rays, rot, origin, prims, mats, ranges, sun, ambient, sky, inv_f,
+def trace(rays, rot, origin, prims, mats, offsets, indices, tile, sun, ambient, sky, inv_f,
           albedo_out, depth_out, walk_out):
     """Cast one ray per pixel; fill brightness (0..1), depth ``t`` (0 = sky) and walk flag.
 
-    ``ranges[k] = (row0, row1, col0, col1)`` is the inclusive pixel rectangle outside which
-    primitive ``k`` cannot be hit (view culling).
+    Only the primitives binned to a pixel's tile (:func:`bin_tiles`) are intersected.
     """
     H, W = rays.shape[0], rays.shape[1]
-    n = prims.shape[0]
+    tx = (W + tile - 1) // tile
     ox, oy, oz = origin[0], origin[1], origin[2]
     for i in prange(H):
         for j in range(W):
@@ -179,9 +215,9 @@ def trace(rays, rot, origin, prims, mats, ranges, sun, ambient, sky, inv_f,
             best = INF
             bk = -1
             bf = 0
-            for k in range(n):
-                if i < ranges[k, 0] or i > ranges[k, 1] or j < ranges[k, 2] or j > ranges[k, 3]:
-                    continue
+            tl = (i // tile) * tx + j // tile
+            for q in range(offsets[tl], offsets[tl + 1]):
+                k = indices[q]
                 p = prims[k]
                 typ = int(p[0])
                 if typ == QUAD:
@@ -226,40 +262,80 @@ def pinhole_rays(K: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return np.ascontiguousarray(r / r[..., 2:3])
 
 
+_PA, _PB = np.triu_indices(8, 1)
+
+
 def cull_ranges(corners: np.ndarray, rot: np.ndarray, origin: np.ndarray, K: np.ndarray,
-                size: tuple[int, int], margin: float = 2.0) -> np.ndarray:
+                size: tuple[int, int], margin: float = 2.0, near: float = 0.02) -> np.ndarray:
     """Pixel rectangle ``(row0, row1, col0, col1)`` per primitive from its bounding corners.
 
-    A primitive whose bounding points all lie behind the camera gets an empty range; one
-    with points on both sides of the image plane keeps the whole image.
+    The convex hull of the 8 bounding points is clipped at the plane ``z = near`` (every
+    pair of points that straddles it adds its crossing point), then projected with the
+    pinhole ``K``. Primitives wholly behind the camera get an empty range.
     """
     w, h = size
     cam = (corners - origin) @ rot  # world -> camera: R^T (X - o)
     z = cam[..., 2]
     out = np.empty((len(corners), 4), dtype=np.int64)
     out[:] = (0, h - 1, 0, w - 1)
-    behind = (z <= 1e-3).all(axis=1)
-    front = (z > 1e-3).all(axis=1)
-    if front.any():
-        c = cam[front]
-        u = K[0, 0] * c[..., 0] / c[..., 2] + K[0, 1] * c[..., 1] / c[..., 2] + K[0, 2]
-        v = K[1, 1] * c[..., 1] / c[..., 2] + K[1, 2]
-        mx = margin + 0.0
-        r = np.stack([np.floor(v.min(1) - mx), np.ceil(v.max(1) + mx),
-                      np.floor(u.min(1) - mx), np.ceil(u.max(1) + mx)], axis=1)
-        r = np.clip(r, -1, max(w, h) + 1).astype(np.int64)
-        out[front] = r
+    front = z > near
+    behind = ~front.any(axis=1)
+    a, b = cam[:, _PA], cam[:, _PB]
+    za, zb = z[:, _PA], z[:, _PB]
+    cross = (za > near) != (zb > near)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(cross, (near - za) / (zb - za), np.nan)
+    pts = np.concatenate([np.where(front[..., None], cam, np.nan),
+                          a + s[..., None] * (b - a)], axis=1)
+    with np.errstate(invalid="ignore"):
+        u = K[0, 0] * pts[..., 0] / pts[..., 2] + K[0, 1] * pts[..., 1] / pts[..., 2] + K[0, 2]
+        v = K[1, 1] * pts[..., 1] / pts[..., 2] + K[1, 2]
+    keep = ~behind
+    if keep.any():
+        lim = 4.0 * max(w, h)
+        r = np.stack([np.nanmin(v[keep], 1) - margin, np.nanmax(v[keep], 1) + margin,
+                      np.nanmin(u[keep], 1) - margin, np.nanmax(u[keep], 1) + margin], 1)
+        r = np.clip(r, -lim, lim)
+        r[:, 0::2] = np.floor(r[:, 0::2])
+        r[:, 1::2] = np.ceil(r[:, 1::2])
+        out[keep] = r.astype(np.int64)
     out[behind] = (1, 0, 1, 0)
+    return out
+
+
+def distorted_ranges(ranges: np.ndarray, rays: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Turn pinhole pixel rectangles into conservative ones of a distorted camera.
+
+    ``rays`` give each distorted pixel's undistorted position ``(u, v) = K (x, y, 1)``. A
+    row can see rectangle ``[v0, v1]`` when its ``v`` span meets it; the spans are made
+    monotone (running max / min) so the searched row and column bounds stay conservative.
+    """
+    U = K[0, 0] * rays[..., 0] + K[0, 1] * rays[..., 1] + K[0, 2]
+    V = K[1, 1] * rays[..., 1] + K[1, 2]
+    vmax = np.maximum.accumulate(V.max(axis=1))
+    vmin = np.minimum.accumulate(V.min(axis=1)[::-1])[::-1]
+    umax = np.maximum.accumulate(U.max(axis=0))
+    umin = np.minimum.accumulate(U.min(axis=0)[::-1])[::-1]
+    out = ranges.copy()
+    ok = ranges[:, 0] <= ranges[:, 1]
+    r = ranges[ok].astype(np.float64)
+    out[ok, 0] = np.searchsorted(vmax, r[:, 0], side="left")
+    out[ok, 1] = np.searchsorted(vmin, r[:, 1], side="right") - 1
+    out[ok, 2] = np.searchsorted(umax, r[:, 2], side="left")
+    out[ok, 3] = np.searchsorted(umin, r[:, 3], side="right") - 1
     return out
 
 
 def render_view(prims: np.ndarray, mats: np.ndarray, corners: np.ndarray, rays: np.ndarray,
                 rot: np.ndarray, origin: np.ndarray, K: np.ndarray, *, sun, ambient: float,
-                sky: float, cull_margin: float = 2.0):
+                sky: float, cull_margin: float = 2.0, distorted: bool = False,
+                cull: bool = True):
     """Render one camera: ``(brightness float32, depth float32, walk uint8)``, each ``(h, w)``.
 
     ``K`` is used for view culling and the pixel footprint only; the geometry comes from
-    ``rays`` (camera frame, ``z = 1``), ``rot`` (camera-to-world) and ``origin``.
+    ``rays`` (camera frame, ``z = 1``), ``rot`` (camera-to-world) and ``origin``. A
+    ``distorted`` camera (rays not those of ``K``) is culled with :func:`distorted_ranges`;
+    ``cull=False`` intersects every primitive at every pixel.
     """
     h, w = rays.shape[:2]
     rot = np.ascontiguousarray(rot, dtype=np.float64)
@@ -267,9 +343,14 @@ def render_view(prims: np.ndarray, mats: np.ndarray, corners: np.ndarray, rays: 
     sun = np.asarray(sun, float)
     sun = sun / np.linalg.norm(sun)
     ranges = cull_ranges(corners, rot, origin, K, (w, h), cull_margin)
+    if distorted:
+        ranges = distorted_ranges(ranges, rays, K)
+    if not cull:  # every primitive everywhere (reference for the culling test)
+        ranges[:] = (0, h - 1, 0, w - 1)
+    offsets, indices = bin_tiles(ranges, h, w, TILE)
     alb = np.empty((h, w), np.float32)
     dep = np.empty((h, w), np.float32)
     walk = np.empty((h, w), np.uint8)
-    trace(rays, rot, origin, prims, mats, ranges, sun, float(ambient), float(sky),
-          1.0 / float(K[0, 0]), alb, dep, walk)
+    trace(rays, rot, origin, prims, mats, offsets, indices, TILE, sun, float(ambient),
+          float(sky), 1.0 / float(K[0, 0]), alb, dep, walk)
     return alb, dep, walk

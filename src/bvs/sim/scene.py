@@ -141,6 +141,24 @@ class Scene:
         ``prims`` is ``(N, PRIM_COLS)`` float64, ``materials`` ``(M, MAT_COLS)`` and
         ``corners`` ``(N, 8, 3)`` (bounding points for view culling).
         """
+        key = (len(self.prims), self.step_limit, self.max_slope_deg)
+        cache = self.__dict__.get("_packed")
+        if cache is None or cache[0] != key:
+            movers = [i for i, p in enumerate(self.prims)
+                      if isinstance(p, Box) and any(p.velocity)]
+            cache = (key, self._pack(0.0), movers)
+            self.__dict__["_packed"] = cache
+        _, (rows, mat, corners), movers = cache
+        if not movers:
+            return rows, mat, corners
+        rows, corners = rows.copy(), corners.copy()
+        for i in movers:
+            p = self.prims[i]
+            rows[i, 3:6] = p.center_at(t)
+            corners[i] = p.corners(t)
+        return rows, mat, corners
+
+    def _pack(self, t: float):
         mats: dict[Material, int] = {}
         rows = np.zeros((len(self.prims), PRIM_COLS))
         corners = np.zeros((len(self.prims), 8, 3))
