@@ -17,7 +17,8 @@ import math
 import numba as nb
 import numpy as np
 
-#: planes steeper than this along the rows (|a|, px per px) get no prior candidates
+#: planes steeper than this along the rows (|a|, px per px) get no prior: their plane
+#: candidates cost the descriptor SAD alone (measured on the oracle)
 MAX_SLOPE = 0.7
 PLANE_ROUND = 0.0
 
@@ -106,7 +107,7 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
                 if c < best:
                     best = c
                     bd = d
-            if not steep[t]:
+            if True:
                 mu = planes[t, 0] * u + planes[t, 1] * v + planes[t, 2]
                 dp = int(mu + PLANE_ROUND)
                 lo = max(dmin, dp - int(radius))
@@ -117,6 +118,8 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
                         continue
                     delta = d - dp
                     prior = (log_g - math.log(gamma + math.exp(-delta * delta / two_s2))) / beta
+                    if steep[t]:
+                        prior = 0.0
                     c = _sad16(a, dst[v, ut]) + prior
                     if c < best:
                         best = c
