@@ -131,7 +131,8 @@ def plot_examples(results: list[FrameResult], dataset: Dataset, out_dir: str | P
                 else:
                     ax.imshow(im)
                 ax.set_title(f"{title}" if i else f"{r.video} #{r.frame}\n{title}", fontsize=8)
-                ax.axis("off")
+                ax.set_xticks([])
+                ax.set_yticks([])
             ax = axes[3, j]
             ax.plot(c.fpr, c.tpr, color="C0")
             ax.plot([0, 1], [0, 1], color="0.6", linestyle="--", linewidth=0.8)
