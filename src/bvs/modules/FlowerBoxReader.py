@@ -21,7 +21,8 @@ class FlowerBoxReader(bvs.Module):
     videoSequence = bvs.Output(str, doc="video name")
     imgL = bvs.Output(np.ndarray, doc="left image as stored")
     imgR = bvs.Output(np.ndarray, doc="right image as stored")
-    section = bvs.Output(np.ndarray, doc="label, uint8 0/255")
+    # attribute ``label``: ``self.section`` is the module's config section name
+    label = bvs.Output(np.ndarray, name="section", doc="label, uint8 0/255")
     disparity = bvs.Output(np.ndarray, doc="disparity, float32, invalid -10")
 
     directory = bvs.Option(str, "", "dataset folder DIR", mutable=False)
@@ -67,9 +68,9 @@ class FlowerBoxReader(bvs.Module):
             self.imgL.send(ds.left(video, frame))
         if self.imgR.active:
             self.imgR.send(ds.right(video, frame))
-        if self.section.active:
+        if self.label.active:
             if layout.label_path(ds.root, video, frame).is_file():   # unlabelled: no send
-                self.section.send(ds.label(video, frame).astype(np.uint8) * 255)
+                self.label.send(ds.label(video, frame).astype(np.uint8) * 255)
         if self.disparity.active:
             if self.disparitySource == "gt":
                 self.disparity.send(ds.gt_disparity(video, frame))

@@ -1,0 +1,137 @@
+"""GroundDetector and FlowerBoxReader: standalone and through a BVS config."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_eval_scenes import make_dataset
+from test_ground_scenes import add_box, ground_plane
+
+import bvs
+from bvs import ground
+from bvs.connector import InputPort, OutputPort
+from bvs.dataset import Dataset
+from bvs.modules.FlowerBoxReader import FlowerBoxReader
+from bvs.modules.GroundDetector import GroundDetector
+
+
+def _feed(module, name, value):
+    src = OutputPort("src")
+    module.inputs[name].source = src
+    src.send(value)
+    return src
+
+
+def _listen(module, name):
+    inp = InputPort("sink")
+    inp.source = module.outputs[name]
+    module.outputs[name].readers.append(inp)
+    return inp
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    return make_dataset(tmp_path_factory.mktemp("mod") / "ds")
+
+
+def test_ground_detector_standalone_matches_the_core():
+    d = add_box(ground_plane(pitch=0.45), 192, 320, 150, 290)
+    g = GroundDetector("ground", blockSize=32, minValidFraction=0.5)
+    assert g.execute() == bvs.Status.NOINPUT
+    src = _feed(g, "in", d)
+    vis = _listen(g, "out1")
+    assert g.execute() == bvs.Status.OK
+    mask = g.outMask.value
+    assert mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 255}
+    assert np.array_equal(mask > 0, ground.accessible_section(d))
+    score = g.outScore.value
+    assert score.dtype == np.float32 and score.shape == d.shape
+    np.testing.assert_array_equal(score, ground.critical_threshold(d).astype(np.float32))
+    assert g.outAngles.value.shape == (12, 16)
+    out = vis.receive()
+    assert out.dtype == np.uint8 and out.shape == d.shape + (3,)
+    assert g.execute() == bvs.Status.NOINPUT            # nothing new
+    src.send(d)
+    assert g.execute() == bvs.Status.OK
+
+
+def test_ground_detector_threshold_options():
+    d = ground_plane(pitch=0.4, roll=0.3)               # deviation 0.3 rad
+    for opts, accessible in (({}, True), ({"maxDeviation": 0.2}, False),
+                             ({"maxDeviationDegrees": 10.0}, False),
+                             ({"maxDeviation": 0.2, "maxDeviationDegrees": 20.0}, True)):
+        g = GroundDetector("g", **opts)
+        _feed(g, "in", d)
+        g.execute()
+        assert bool(g.outMask.value[-1].any()) is accessible, opts
+
+
+def test_ground_detector_overlay_uses_the_image():
+    d = ground_plane(pitch=0.45)
+    g = GroundDetector("g")
+    _feed(g, "in", d)
+    _feed(g, "inImage", np.full(d.shape, 50, np.uint8))
+    vis = _listen(g, "out1")
+    g.execute()
+    out = vis.receive()
+    assert out[-5, 5, 1] > 50 and out[-5, 5, 0] < 50   # green tint over the grey image
+
+
+def test_flower_box_reader_standalone(dataset):
+    r = FlowerBoxReader("reader", directory=str(dataset), disparitySource="gt")
+    r.setup()
+    disp = _listen(r, "disparity")
+    lab = _listen(r, "section")
+    seen = []
+    while (status := r.execute()) == bvs.Status.OK:
+        seen.append((r.videoSequence.value, r.imgCounter.value))
+        assert disp.receive().dtype == np.float32
+        assert set(np.unique(lab.receive())) <= {0, 255}
+    assert status == bvs.Status.SHUTDOWN
+    assert seen == [("walk", 30), ("walk", 35), ("walk", 40),
+                    ("alley", 30), ("alley", 35), ("alley", 40)]
+    assert r.imgL.version == 0 and r.imgR.version == 0   # not connected: never loaded
+
+
+def test_flower_box_reader_options(dataset):
+    r = FlowerBoxReader("reader", directory=str(dataset), videoList=["alley"],
+                        counterStart=35, stepSize=6)
+    r.setup()
+    left = _listen(r, "imgL")
+    got = []
+    while r.execute() == bvs.Status.OK:
+        got.append(r.imgCounter.value)
+        assert left.receive().shape == (192, 256)
+    assert got == [35, 41]                                # 41 is the unlabelled frame
+    with pytest.raises(bvs.ConfigError, match="directory"):
+        FlowerBoxReader("r").setup()
+
+
+def test_config_reader_to_ground_detector_gives_the_core_masks(dataset, tmp_path):
+    conf = tmp_path / "ground.conf"
+    conf.write_text(f"""
+[bvs]
+modules = reader(FlowerBoxReader)
+modules += ground(GroundDetector.GroundDetector).in(reader.disparity).inImage(reader.imgL)
+
+[reader]
+directory = "{dataset}"
+disparitySource = gt
+
+[GroundDetector]
+blockSize = 32
+maxDeviationDegrees = 22.5
+""")
+    ds = Dataset(dataset)
+    frames = []
+    with bvs.BVS(config=conf, log=False) as system:
+        reader, det = system.module("reader"), system.module("ground")
+        for _ in range(6):
+            system.step(1)
+            video, frame = reader.videoSequence.value, reader.imgCounter.value
+            expected = ground.accessible_section(ds.gt_disparity(video, frame), np.pi / 8, 32)
+            assert np.array_equal(det.outMask.value > 0, expected), (video, frame)
+            frames.append((video, frame))
+        system.run(rounds=5)                                # reader asks for SHUTDOWN
+        assert system.stopped
+    assert len(set(frames)) == 6
