@@ -283,7 +283,7 @@ def corridor(rng):
     # a skirting board: slightly textured
     sc.add(box(-w, -w + 0.02, 0.0, 0.1, -4, L, WOOD), box(w - 0.02, w, 0.0, 0.1, -4, L, WOOD))
     return sc, Walk(waypoints=[(0.0, 0.0), (0.0, L)], pitch_deg=float(rng.uniform(15, 22)),
-                    stop=L - 2.5, height=float(rng.uniform(1.3, 1.5)))
+                    stop=L - 2.5)
 
 
 def fence(rng):
@@ -346,8 +346,7 @@ def narrow(rng):
     parked_bicycles(sc, rng, -1.0, 2.0, 100, spacing=(0.8, 4.0))
     for z in np.arange(8.0, 110.0, 14.0):
         sc.add(*lamp(0.75, float(z)))
-    return sc, Walk(waypoints=[(0.0, 0.0), (0.0, 120.0)], pitch_deg=float(rng.uniform(20, 28)),
-                    height=float(rng.uniform(1.3, 1.5)))
+    return sc, Walk(waypoints=[(0.0, 0.0), (0.0, 120.0)], pitch_deg=float(rng.uniform(20, 28)))
 
 
 def pan(rng):
@@ -551,5 +550,6 @@ def resolve_name(name: str) -> str:
 def build_scene(name: str, rng: np.random.Generator):
     """``(Scene, Walk, phases)`` of the named video; ``phases`` are 8 random phases."""
     sc, walk = SCENES[name].builder(rng)
+    walk.height = float(rng.uniform(1.15, 1.6))  # hand-held at chest to eye height
     phases = rng.uniform(0, 2 * math.pi, 8)
     return sc, walk, phases
