@@ -274,7 +274,14 @@ class Control:
                     self.stopped = True
                     cont = False
             if cont:
-                self._go_round = info.round
+                if changed:
+                    # A pool thread started by a command in this action may already
+                    # wait on the condition for its first round: wake it.
+                    with self._cond:
+                        self._go_round = info.round
+                        self._cond.notify_all()
+                else:
+                    self._go_round = info.round
             self._continue = cont
             self._round_start = time.perf_counter()
         except BaseException:
