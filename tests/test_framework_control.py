@@ -255,3 +255,19 @@ def test_log_colors_only_on_a_terminal():
     rec = logging.LogRecord("bvs.m", logging.WARNING, __file__, 1, "careful", (), None)
     assert bvslog.BVSFormatter(colors=True).format(rec) == "\033[33m[1|m] careful\033[0m"
     assert bvslog.BVSFormatter(colors=False).format(rec) == "[1|m] careful"
+
+
+def test_pools_added_and_removed_while_running(tmp_path):
+    with system(tmp_path, "modules = s(Src)\n") as s:
+        s.run(block=False)
+        for k in range(3):
+            r = s.load_module(f"+r{k}(Rec).in(s.out)")
+            time.sleep(0.02)
+            s.unload_module(f"r{k}")
+            assert r.torn_down == 1 and len(r.seen) > 0
+            # cross-pool: the value s sent in the previous round (s sends round + 1)
+            assert all(v == rnd for rnd, v in r.seen[1:]), r.seen[:5]
+            assert len(r.threads) == 1 and r.threads.pop() == f"bvs-pool-r{k}"
+        assert s.running and s.control.barrier.parties == 1
+        s.pause()
+    assert not any(t.name.startswith("bvs-pool-r") for t in threading.enumerate())
