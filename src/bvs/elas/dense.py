@@ -27,8 +27,8 @@ PLANE_ROUND = 0.0
 def rasterize(verts, triangles, width, height):
     """Index of the triangle that covers each pixel (-1: none; later triangles win).
 
-    Column u of a triangle covers the rows ceil(lo) <= v < ceil(hi) between its edges, for
-    ceil(u_min) <= u < ceil(u_max): the bottom and right hull edges are left out.
+    Column u of a triangle covers the rows floor(lo) <= v < floor(hi) between its edges,
+    for ceil(u_min) <= u < ceil(u_max) (the pixel rule measured on the oracle's hulls).
     """
     out = np.full((height, width), -1, np.int32)
     for t in range(triangles.shape[0]):
@@ -58,8 +58,8 @@ def rasterize(verts, triangles, width, height):
                     q = qa + (qb - qa) * (u - pa) / (pb - pa)
                     lo = min(lo, q)
                     hi = max(hi, q)
-            va = max(0, int(math.ceil(lo - 1e-9)))
-            vb = min(height - 1, int(math.ceil(hi - 1e-9)) - 1)
+            va = max(0, int(math.floor(lo + 1e-9)))
+            vb = min(height - 1, int(math.floor(hi + 1e-9)) - 1)
             for v in range(va, vb + 1):
                 out[v, u] = t
     return out
