@@ -133,3 +133,45 @@ def test_cli_duplicate_id_exits_2(tmp_path, capsys):
     p.write_text("[bvs]\nmodules = a, a\n")
     assert main(["config", str(p), "--modules", "--json"]) == 2
     assert "duplicate module id" in capsys.readouterr().err
+
+
+# -- properties ------------------------------------------------------------------------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+NAMES = st.from_regex(r"[-_A-Za-z0-9]{1,6}", fullmatch=True)
+
+
+@st.composite
+def specs(draw):
+    mid = draw(NAMES)
+    pool = draw(st.sampled_from(["", "+", "[p]"]))
+    lib = draw(st.one_of(st.just(""), NAMES))
+    cfg = draw(st.one_of(st.just(""), NAMES)) if lib else ""
+    inputs = draw(st.lists(NAMES, unique=True, max_size=3))
+    text = pool.replace("[p]", f"[{draw(NAMES)}]") + mid
+    if lib:
+        text += f"({lib}" + (f".{cfg}" if cfg else "") + ")"
+    for i in inputs:
+        text += f".{i}({draw(NAMES)}.{draw(NAMES)})"
+    return text
+
+
+@settings(max_examples=200, deadline=None)
+@given(specs())
+def test_verbose_form_round_trips(text):
+    a = parse_module_spec(text)
+    b = parse_module_spec(a.verbose())
+    assert fields(a) == fields(b)
+    spaced = " ".join(text)  # whitespace anywhere is insignificant
+    assert fields(parse_module_spec(spaced)) == fields(a)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(alphabet="ab.()[]+ -_\t,#é0", max_size=25))
+def test_random_spec_text_only_raises_config_error(text):
+    try:
+        parse_module_spec(text)
+    except ConfigError as exc:
+        assert "bad module spec" in str(exc)
