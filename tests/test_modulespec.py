@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bvs.cli.main import main
 from bvs.config import Config
@@ -136,9 +138,6 @@ def test_cli_duplicate_id_exits_2(tmp_path, capsys):
 
 
 # -- properties ------------------------------------------------------------------------------
-
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
 
 NAMES = st.from_regex(r"[-_A-Za-z0-9]{1,6}", fullmatch=True)
 
