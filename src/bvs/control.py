@@ -294,7 +294,7 @@ class Control:
         Returns the number of rounds run.
         """
         with self._drive_lock:
-            if self.stopped or self._terminating:
+            if self.stopped or self._terminating or rounds == 0:
                 return 0
             self._apply_pending_now()
             self._pause = False

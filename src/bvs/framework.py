@@ -315,6 +315,8 @@ class BVS:
     def step(self, n: int = 1) -> int:
         """Run ``n`` rounds in the calling thread; returns the rounds run."""
         self._ready()
+        if n <= 0:  # drive() reads a negative count as "until paused"
+            return 0
         if self._thread is not None and self._thread.is_alive():
             raise BVSError("the system is running; pause it before stepping")
         return self.control.drive(n)

@@ -89,6 +89,8 @@ class Shell:
         return "running (pause with 'p')"
 
     def cmd_step(self, args: list[str]) -> str:
+        if len(args) > 1 or (args and not (args[0].isdigit() and int(args[0]) > 0)):
+            return "usage: step [N] (N >= 1 rounds)"
         n = int(args[0]) if args else 1
         if self.system.running:
             return "running; pause first"
