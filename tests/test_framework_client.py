@@ -202,3 +202,9 @@ def test_concurrent_commands_on_an_idle_system(tmp_path):
         for t in threads:
             t.join(5)
         assert sorted(f.result(timeout=5) for f in futures) == [0, 1, 2]
+
+
+def test_step_zero_or_negative_runs_nothing(tmp_path):
+    with system(tmp_path, "modules = s(Src)\n") as s:
+        assert s.step(0) == 0 and s.step(-2) == 0 and s.run(rounds=0) == 0
+        assert s.info.round == 0 and s.module("s").sent == []

@@ -100,7 +100,9 @@ def test_errors_are_hints_not_tracebacks(shell):
     assert shell.execute("load x(").startswith("error: load: bad module spec")
     assert shell.execute("hs").startswith("usage: hotswap ID")
     assert shell.execute("hotswap ghost").startswith("error: no module 'ghost'")
-    assert shell.execute("step x").startswith("error: ValueError")
+    for bad in ("step x", "step 0", "step -1", "s 1 2"):
+        assert shell.execute(bad) == "usage: step [N] (N >= 1 rounds)"
+    assert shell.system.info.round == 0
     assert shell.execute("'unclosed").startswith("error: ")
     assert shell.execute("load").startswith("usage")
     assert not shell.done
