@@ -202,3 +202,20 @@ def test_new_module_refuses_existing_files(tmp_path, capsys):
     assert "refusing to overwrite" in capsys.readouterr().err
     assert (tmp_path / "Thing.py").read_text() == "# my edits\n"
     assert not (tmp_path / "Thing.conf").exists()  # nothing written at all
+
+
+def test_describe_shows_connectors_made_in_init(tmp_path, capsys):
+    (tmp_path / "Fan.py").write_text(
+        "import bvs\n\n"
+        "class Fan(bvs.Module):\n"
+        "    numNodes = bvs.Option(int, 2, 'outputs out1..N')\n\n"
+        "    def __init__(self, *args, **kw):\n"
+        "        super().__init__(*args, **kw)\n"
+        "        for i in range(1, self.numNodes + 1):\n"
+        "            self.add_output(f'out{i}', int, f'node {i}')\n\n"
+        "    def execute(self):\n"
+        "        pass\n")
+    assert main(["modules", "--module-path", str(tmp_path), "--describe", "Fan"]) == 0
+    out = capsys.readouterr().out
+    assert [ln.split()[:3] for ln in out.splitlines() if ln.strip().startswith("out")] == [
+        ["out1", "output", "int"], ["out2", "output", "int"]]
