@@ -54,7 +54,12 @@ def entry_points(tmp_path, monkeypatch):
         "Counter = bvs_testcollection.Counter:Counter\n"
         "EpOnly = bvs_testcollection.EpOnly\n")  # a Python module holding class EpOnly
     monkeypatch.syspath_prepend(str(site))
-    return site
+    # each test has its own copy of the package: forget the one an earlier test imported
+    for name in [n for n in sys.modules if n.split(".")[0] == "bvs_testcollection"]:
+        monkeypatch.delitem(sys.modules, name)
+    yield site
+    for name in [n for n in sys.modules if n.split(".")[0] == "bvs_testcollection"]:
+        del sys.modules[name]
 
 
 def test_resolution_order(tmp_path, entry_points):
@@ -268,3 +273,17 @@ def test_hotswap_rebinds_every_instance_of_the_library(tmp_path):
         s.step(1)
         assert s.module("a").out.value == 21 and s.module("b").out.value == 21
         assert type(s.module("a")) is type(s.module("b"))
+
+
+@pytest.mark.parametrize("library", ["Shadow", "EpOnly"])
+def test_hotswap_of_an_entry_point_library(tmp_path, entry_points, library):
+    cfg = bvs.Config.from_string(f"[bvs]\nmodules = m({library})\n")
+    with bvs.BVS(config=cfg, log=False) as s:
+        s.step()
+        old = s.module("m").out.value
+        module_file(entry_points / "bvs_testcollection", library,
+                    source_for(library, "swapped entry point"))
+        assert s.hotswap("m") is True
+        s.step()
+        assert old != "swapped entry point"
+        assert s.module("m").out.value == "swapped entry point"
