@@ -70,11 +70,13 @@ def test_run_blocking_with_rounds_and_background_with_pause(tmp_path):
         assert s.run(block=False) is None  # a second background run is a no-op
         with pytest.raises(bvs.BVSError, match="pause it before stepping"):
             s.step()
-        time.sleep(0.05)
+        deadline = time.time() + 10
+        while s.info.round <= 6 and time.time() < deadline:
+            time.sleep(0.005)
         s.pause()
         assert not s.running
         r = s.info.round
-        assert r > 5
+        assert r > 6
         assert s.module("s").sent == list(range(1, r + 1))
         assert s.step(1) == 1 and s.info.round == r + 1
 
