@@ -17,7 +17,8 @@ from ..dataset import Dataset, DatasetError, layout
 from .metrics import METRIC_KEYS, Curve, confusion_curve, frame_metrics
 from .sources import disparity_for
 
-__all__ = ["FrameResult", "Settings", "block_counts", "evaluate_frame", "frame_curve"]
+__all__ = ["FrameResult", "Settings", "block_counts", "block_pixels", "evaluate_frame",
+           "frame_curve"]
 
 CACHE_VERSION = 1
 
@@ -60,20 +61,36 @@ class FrameResult:
 def block_counts(values: np.ndarray, block_size: int) -> np.ndarray:
     """Sum of ``values`` over each block, the edge strips counted with their adjacent
     block (as :func:`bvs.ground.expand_blocks` assigns them)."""
-    v = np.asarray(values, dtype=np.float64)
+    v = np.asarray(values)
+    if v.dtype == bool:
+        v = v.view(np.uint8)
     h, w = v.shape
     row0, ny, nx = ground.block_grid((h, w), block_size)
     rows = np.r_[0, row0 + block_size * np.arange(1, ny)]
     cols = block_size * np.arange(nx)
-    return np.add.reduceat(np.add.reduceat(v, rows, axis=0), cols, axis=1)
+    acc = np.int64 if np.issubdtype(v.dtype, np.integer) else np.float64
+    summed = np.add.reduceat(np.add.reduceat(v, rows, axis=0, dtype=acc), cols, axis=1,
+                             dtype=acc)
+    return summed.astype(np.float64)
+
+
+def block_pixels(shape: tuple[int, int], block_size: int) -> np.ndarray:
+    """Pixels behind each block, edge strips included (see :func:`block_counts`)."""
+    h, w = int(shape[0]), int(shape[1])
+    row0, ny, nx = ground.block_grid((h, w), block_size)
+    rh = np.full(ny, block_size, np.float64)
+    rh[0] += row0
+    cw = np.full(nx, block_size, np.float64)
+    cw[-1] += w - nx * block_size
+    return np.outer(rh, cw)
 
 
 def frame_curve(score_blocks: np.ndarray, truth: np.ndarray, block_size: int
                 ) -> tuple[Curve, np.ndarray, np.ndarray]:
     """Confusion curve of a block-constant score against a pixel label, at block level
     (exactly the pixel-level curve, ~1000x fewer entries)."""
-    pos = block_counts(truth.astype(np.float64), block_size)
-    pix = block_counts(np.ones(truth.shape), block_size)
+    pos = block_counts(np.asarray(truth, dtype=bool), block_size)
+    pix = block_pixels(truth.shape, block_size)
     return confusion_curve(score_blocks, pos, pix), pos, pix
 
 

@@ -122,10 +122,11 @@ def block_gradients(disparity: np.ndarray, block_size: int = 32,
     w, m = kernel_bands(b)
     r0, ny, nx = block_grid(d.shape, b)
     sub = d[r0:, : nx * b]
-    # Fast mask: NaN fails ``>= 0``; +inf passes and is caught below by a non-finite sum.
+    # Fast mask: NaN and -inf fail ``>= 0`` and ``fmax`` turns them (and negatives) into 0;
+    # +inf passes both and is caught below by a non-finite sum.
     valid = sub >= 0
     all_valid = bool(valid.all())
-    s_top, s_mid, s_bottom = _band_column_sums(sub if all_valid else np.where(valid, sub, 0),
+    s_top, s_mid, s_bottom = _band_column_sums(sub if all_valid else np.fmax(sub, 0),
                                                ny, nx, b, w)
     if not (np.isfinite(s_top).all() and np.isfinite(s_mid).all()
             and np.isfinite(s_bottom).all()):
@@ -169,13 +170,13 @@ def _band_column_sums(vals: np.ndarray, ny: int, nx: int, b: int, w: int
     vectorises (adding whole image rows), so one pass over the map gives both profiles.
     """
     v = vals.reshape(ny, b, nx * b)
-    acc = np.int32 if v.dtype == np.uint8 else None
+    # counts: uint16 accumulators suffice for up to 65535 rows per band (and are faster)
+    acc = (np.uint16 if b < 65536 else np.int64) if v.dtype == np.uint8 else None
     top = v[:, :w, :].sum(axis=1, dtype=acc)
     mid = v[:, w:b - w, :].sum(axis=1, dtype=acc)
     bottom = v[:, b - w:, :].sum(axis=1, dtype=acc)
-    if acc is None:
-        top, mid, bottom = (x.astype(np.float64) for x in (top, mid, bottom))
-    return top, mid, bottom
+    cast = np.int64 if acc is not None else np.float64
+    return top.astype(cast), mid.astype(cast), bottom.astype(cast)
 
 
 def expand_blocks(values: np.ndarray, shape: tuple[int, int], block_size: int) -> np.ndarray:
