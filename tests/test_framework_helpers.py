@@ -135,11 +135,7 @@ def system(tmp_path: Path, body: str, overrides=(), **kw) -> bvs.BVS:
     return bvs.BVS(config=write_conf(tmp_path, body), overrides=overrides, log=False, **kw)
 
 
-@pytest.fixture(autouse=True)
-def reset_bvs_logging():
-    """``bvs.log.configure`` detaches the ``bvs`` tree from the root logger; undo it so
-    that caplog sees the records of every test, whatever ran before."""
-    yield
+def _reset_logging() -> None:
     root = logging.getLogger("bvs")
     for h in list(root.handlers):
         root.removeHandler(h)
@@ -150,6 +146,15 @@ def reset_bvs_logging():
         if name.startswith("bvs.") and isinstance(lg, logging.Logger):
             lg.setLevel(logging.NOTSET)
     logging.disable(logging.NOTSET)
+
+
+@pytest.fixture(autouse=True)
+def reset_bvs_logging():
+    """``bvs.log.configure`` detaches the ``bvs`` tree from the root logger; undo it,
+    before and after each test, so that caplog sees the records whatever ran before."""
+    _reset_logging()
+    yield
+    _reset_logging()
 
 
 def test_helper_libraries_load(tmp_path):
