@@ -197,3 +197,23 @@ def test_interactive_shell_in_a_pty(tmp_path):
     assert p.exitstatus == 0, p.before
     assert "Traceback" not in (p.before or "")
     assert (tmp_path / ".bvs_history").read_text().count("+step") >= 2  # history kept
+
+
+def test_interactive_shell_ctrl_d_quits(tmp_path):
+    pexpect = pytest.importorskip("pexpect")
+    conf = tmp_path / "eof.conf"
+    conf.write_text("[bvs]\nmodules = c(Counter)\n")
+    script = Path(sys.executable).parent / "bvs"
+    cmd, args = (str(script), []) if script.exists() else (sys.executable, ["-m", "bvs.cli.main"])
+    env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(tmp_path))
+    p = pexpect.spawn(cmd, [*args, "run", str(conf)], env=env, encoding="utf-8", timeout=20)
+    try:
+        p.expect_exact("bvs>")
+        p.sendline("s 3")
+        p.expect_exact("round 3 (3 run)")
+        p.expect_exact("bvs>")
+        p.sendeof()
+        p.expect(pexpect.EOF)
+    finally:
+        p.close(force=True)
+    assert p.exitstatus == 0
