@@ -26,7 +26,21 @@ def run(args) -> int:
             return _headless(system, args.rounds)
         from ..shell.repl import run_shell
 
-        run_shell(system)
+        def terminate(signum, frame):
+            from prompt_toolkit.application.current import get_app_or_none
+
+            app = get_app_or_none()
+            if app is not None and app.is_running and app.loop is not None:
+                # End the prompt as EOF would (the loop must be woken, hence threadsafe).
+                app.loop.call_soon_threadsafe(lambda: app.exit(exception=EOFError()))
+                return
+            raise SystemExit(0)  # piped commands: unwinds to system.quit(), teardown runs
+
+        old = signal.signal(signal.SIGTERM, terminate)
+        try:
+            run_shell(system)
+        finally:
+            signal.signal(signal.SIGTERM, old)
         return 0
     finally:
         system.quit()
