@@ -219,3 +219,27 @@ def test_describe_shows_connectors_made_in_init(tmp_path, capsys):
     out = capsys.readouterr().out
     assert [ln.split()[:3] for ln in out.splitlines() if ln.strip().startswith("out")] == [
         ["out1", "output", "int"], ["out2", "output", "int"]]
+
+
+def test_sigterm_with_piped_commands_tears_down(tmp_path):
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
+    out_file = tmp_path / "piped.txt"
+    conf = tmp_path / "p.conf"
+    conf.write_text(f"[bvs]\nmodulePath = mods\nmodules = w(Worker)\n[w]\npath = {out_file}\n")
+    proc = subprocess.Popen([*bvs_command(), "run", str(conf)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        proc.stdin.write("step 4\n")
+        proc.stdin.flush()
+        assert proc.stdout.readline().strip() == "worker running"
+        assert proc.stdout.readline().strip() == "round 4 (4 run)"
+        proc.send_signal(signal.SIGTERM)  # stdin stays open: the shell is waiting for input
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert out_file.read_text().splitlines()[-1] == "closed"
+    assert Path(f"{out_file}.teardown").exists()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import sys
 import textwrap
 from pathlib import Path
@@ -199,7 +200,8 @@ def test_interactive_shell_in_a_pty(tmp_path):
     assert (tmp_path / ".bvs_history").read_text().count("+step") >= 2  # history kept
 
 
-def test_interactive_shell_ctrl_d_quits(tmp_path):
+@pytest.mark.parametrize("how", ["ctrl-d", "sigterm"])
+def test_interactive_shell_ctrl_d_or_sigterm_quits(tmp_path, how):
     pexpect = pytest.importorskip("pexpect")
     conf = tmp_path / "eof.conf"
     conf.write_text("[bvs]\nmodules = c(Counter)\n")
@@ -212,8 +214,14 @@ def test_interactive_shell_ctrl_d_quits(tmp_path):
         p.sendline("s 3")
         p.expect_exact("round 3 (3 run)")
         p.expect_exact("bvs>")
-        p.sendeof()
+        if how == "ctrl-d":
+            p.sendeof()
+        else:
+            p.sendline("run")
+            p.expect_exact("running")
+            p.kill(signal.SIGTERM)
         p.expect(pexpect.EOF)
     finally:
         p.close(force=True)
-    assert p.exitstatus == 0
+    assert p.exitstatus == 0 and p.signalstatus is None
+    assert "Traceback" not in p.before
