@@ -37,13 +37,14 @@ def _rows(results: dict[str, Any], stat: str) -> list[tuple[str, dict[str, Any]]
 
 def _md_table(rows: list[tuple[str, dict[str, Any]]], digits: int) -> list[str]:
     width = max([len(HEADER[0])] + [len(n) for n, _ in rows])
-    lines = ["| " + " | ".join([HEADER[0].ljust(width), *HEADER[1:]]) + " |",
-             "|" + "|".join(["-" * (width + 2)] + ["-" * (len(h) + 2) for h in HEADER[1:]])
-             + "|"]
+    widths = [max(len(h), digits + 2) for h in HEADER[1:]]
+    lines = ["| " + " | ".join([HEADER[0].ljust(width)]
+                               + [h.rjust(w) for h, w in zip(HEADER[1:], widths, strict=True)])
+             + " |",
+             "|" + "|".join(["-" * (width + 2)] + ["-" * (w + 1) + ":" for w in widths]) + "|"]
     for name, vals in rows:
-        cells = [_fmt(vals.get(k), digits).rjust(len(h)) for k, h in zip(METRIC_KEYS,
-                                                                           HEADER[1:],
-                                                                           strict=True)]
+        cells = [_fmt(vals.get(k), digits).rjust(w)
+                 for k, w in zip(METRIC_KEYS, widths, strict=True)]
         lines.append("| " + " | ".join([name.ljust(width), *cells]) + " |")
     return lines
 

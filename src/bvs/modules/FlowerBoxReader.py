@@ -72,8 +72,12 @@ class FlowerBoxReader(bvs.Module):
             if layout.label_path(ds.root, video, frame).is_file():   # unlabelled: no send
                 self.label.send(ds.label(video, frame).astype(np.uint8) * 255)
         if self.disparity.active:
-            if self.disparitySource == "gt":
-                self.disparity.send(ds.gt_disparity(video, frame))
+            gt = self.disparitySource == "gt"
+            path = (layout.gt_disparity_path if gt else layout.disparity_path)(ds.root, video,
+                                                                              frame)
+            if path.is_file():
+                self.disparity.send(ds.gt_disparity(video, frame) if gt
+                                    else ds.disparity(video, frame))
             else:
-                self.disparity.send(ds.disparity(video, frame))
+                self.log.debug("%s: no disparity for this frame", path)
         return bvs.Status.OK
