@@ -220,3 +220,17 @@ def test_dynamic_connectors_connect_through_the_config(tmp_path):
     with pytest.raises(ConnectError, match="f.out3 is no connector.*out1 \\(output\\), "
                                            "out2 \\(output\\)"):
         system(tmp_path, "modules = f(Fan)\nmodules += r(Rec).in(f.out3)\n")
+
+
+def test_option_config_name_differs_from_attribute():
+    class M(bvs.Module):
+        n = bvs.Option(int, 1, "nodes", name="numNodes")
+
+        def execute(self):
+            pass
+
+    cfg = bvs.Config.from_string("[m]\nNUMNODES = 3\n")
+    assert M("m", config=cfg).n == 3
+    assert M("m", numNodes=4).n == 4 and M("m", n=5).n == 5
+    assert M("m", config=cfg, section="other").n == 1  # another section: the default
+    assert [o.name for o in M.declared_options()] == ["onError", "numNodes"]
