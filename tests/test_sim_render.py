@@ -182,3 +182,14 @@ def test_view_culling_does_not_change_the_image():
     full = render_view(prims, mats, corners, rays, R, pos, raw.K1, cull=False, **kw)
     for a, b in zip(culled, full):
         np.testing.assert_array_equal(a, b)
+
+
+def test_low_step_in_passage_is_walkable_and_labelled():
+    f = render_frame("passage", 200, scale=SCALE, photometric=False)
+    rig = make_rig(SCALE)
+    pos, yaw, pitch, roll = f.pose
+    world = cv2.reprojectImageTo3D(f.disparity, rig.Q) @ camera_rotation(yaw, pitch, roll).T + pos
+    y = world[..., 1]
+    lab = f.label > 0
+    assert (lab & (np.abs(y - 0.1) < 1e-3)).sum() > 50     # the step's top, beyond it
+    assert (lab & (y > 0.01) & (y < 0.09)).sum() > 5       # its 0.1 m front face

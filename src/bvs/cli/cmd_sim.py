@@ -16,8 +16,9 @@ def register(sub) -> None:
                    help="comma-separated video names (folder or display names) or 'all' "
                    "(default); --list shows them")
     p.add_argument("--frames", type=int, default=90, help="frames per video (15 fps; default 90)")
-    p.add_argument("--scale", type=float, default=0.5,
-                   help="image scale: 1 = 1028x768 (fx 800), 0.5 = 514x384 (default)")
+    p.add_argument("--scale", type=float, default=1.0,
+                   help="image scale: 1 = 1028x768 as in the thesis (fx 800; default), "
+                   "0.5 = 514x384")
     p.add_argument("--seed", type=int, default=0, help="seed (same seed, same bytes)")
     p.add_argument("--raw", action="store_true",
                    help="render unrectified views with lens distortion and a slightly rotated "

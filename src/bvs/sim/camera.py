@@ -96,7 +96,7 @@ class Rig:
         return (-self.R.T @ self.T).ravel()
 
 
-def make_rig(scale: float = 0.5, raw: bool = False, alpha: float = 0.0) -> Rig:
+def make_rig(scale: float = 1.0, raw: bool = False, alpha: float = 0.0) -> Rig:
     """The default rig: ``fx = 800·scale`` at ``1028·scale x 768·scale``, baseline 0.12 m.
 
     With ``raw=True`` both cameras get radial distortion ``(k1, k2)`` and slightly different

@@ -13,7 +13,7 @@ from .camera import FPS, Rig, camera_rotation, make_rig, undistorted_rays
 from .labels import accessible_section
 from .photometric import Photometric, expose, vignette
 from .render import pinhole_rays, render_view
-from .scenes import SCENES, build_scene
+from .scenes import build_scene, resolve_name
 
 
 @dataclass
@@ -73,7 +73,7 @@ def _rays(rig: Rig, key: str) -> np.ndarray:
     return rig.rays[key]
 
 
-def render_frame(video: str, frame: int, *, scale: float = 0.5, seed: int = 0,
+def render_frame(video: str, frame: int, *, scale: float = 1.0, seed: int = 0,
                  raw: bool = False, photometric: bool | Photometric = True,
                  rectified: bool = False) -> Frame:
     """Render frame ``frame`` (at ``frame / 15`` s) of the named synthetic video.
@@ -81,7 +81,7 @@ def render_frame(video: str, frame: int, *, scale: float = 0.5, seed: int = 0,
     Parameters
     ----------
     video : str
-        Folder name of a scene (see :data:`bvs.sim.SCENES`), e.g. ``"sidewalk"``.
+        Folder or display name of a scene (see :data:`bvs.sim.SCENES`), e.g. ``"sidewalk"``.
     frame : int
         Frame index; the walk runs at 15 frames/s.
     scale : float
@@ -107,8 +107,10 @@ def render_frame(video: str, frame: int, *, scale: float = 0.5, seed: int = 0,
     >>> f.left.shape, f.left.dtype, bool(f.disparity.max() > 0)
     ((77, 103), dtype('uint8'), True)
     """
-    if video not in SCENES:
-        raise KeyError(f"unknown synthetic video '{video}'")
+    try:
+        video = resolve_name(video)
+    except KeyError:
+        raise KeyError(f"unknown synthetic video '{video}'") from None
     scene, walk, phases = _scene(video, int(seed))
     rig = _rig(float(scale), bool(raw))
     params = photometric if isinstance(photometric, Photometric) else (

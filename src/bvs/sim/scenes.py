@@ -368,7 +368,9 @@ def pan(rng):
 
 def passage(rng):
     sc = Scene()
-    sc.add(ground(-2.5, 2.5, -6, 50, PAVING))
+    zs = 20.0  # one 0.1 m step up (below the step limit: walkable)
+    sc.add(ground(-2.5, 2.5, -6, zs, PAVING))
+    sc.add(box(-2.5, 2.5, 0.0, 0.1, zs, 50, PAVING, walk_top=True, climbable=True))
     sc.add(wall_x(-2.5, -6, 50, 4.0, PLASTER), wall_x(2.5, -6, 50, 4.0, BRICK))
     sc.add(Quad((-2.5, 4.0, -6), (5.0, 0, 0), (0, 0, 56), CEILING))
     for z in (5.0, 14.0, 24.0):
@@ -376,7 +378,7 @@ def passage(rng):
     parked_bicycles(sc, rng, 1.9, 9.0, 12.0, spacing=(0.7, 0.9), yaw=0.0)
     sc.add(box(-0.6, 0.6, 0.0, 2.2, 49.9, 50.0, DOOR), wall_z(50, -2.5, 2.5, 4.0, WHITE_WALL))
     return sc, Walk(waypoints=[(0.0, 0.0), (0.0, 50.0)], stop=47.5,
-                    pitch_deg=float(rng.uniform(18, 25)))
+                    pitch_deg=float(rng.uniform(18, 25)), terrain=[(zs - 0.3, 0.0), (zs, 0.1)])
 
 
 def railing(rng):
@@ -507,8 +509,8 @@ _TABLE = [
     ("narrow", "Narrow", "A narrow sidewalk between parked cars and bicycles as well as lamp "
      "posts.", narrow),
     ("pan", "Pan", "Horizontal pan of a parking area with flower-boxes and parked cars.", pan),
-    ("passage", "Passage", "Passageway containing some flower-boxes, a few parked bicycles and "
-     "a door.", passage),
+    ("passage", "Passage", "Passageway containing some flower-boxes, a few parked bicycles, a "
+     "low step and a door.", passage),
     ("railing", "Railing", "A railing blocking the path and a post along the sidewalk.",
      railing),
     ("ramp", "Ramp", "A large ramp towards the street with three poles on the side of the "

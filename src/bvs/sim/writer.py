@@ -18,6 +18,7 @@ rectified left camera.
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -80,8 +81,13 @@ def disparity_png(d: np.ndarray) -> np.ndarray:
 
 
 def _imwrite(path: Path, img: np.ndarray) -> None:
-    if not cv2.imwrite(str(path), img, [cv2.IMWRITE_PNG_COMPRESSION, 3]):
+    if not cv2.imwrite(str(path), img, [cv2.IMWRITE_PNG_COMPRESSION, 1]):
         raise BVSError(f"{path}: cannot write image")
+
+
+def _write_all(files) -> None:
+    for path, img in files:
+        _imwrite(path, img)
 
 
 def parse_videos(videos) -> list[str]:
@@ -104,7 +110,7 @@ def parse_videos(videos) -> list[str]:
     return out
 
 
-def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: float = 0.5,
+def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: float = 1.0,
              seed: int = 0, raw: bool = False, *, label_start: int = 30, label_step: int = 5,
              progress: bool = True) -> list[str]:
     """Render synthetic walks into ``outdir`` in the thesis dataset layout.
@@ -147,6 +153,9 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: fl
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=len(names) * frames, unit="frame", desc="bvs sim")
+    # PNG encoding (cv2 releases the GIL) of frame k overlaps the rendering of frame k+1
+    pool = ThreadPoolExecutor(max_workers=1)
+    pending = None
     try:
         for name in names:
             img = out / "img" / name
@@ -156,16 +165,22 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: fl
                 d.mkdir(parents=True, exist_ok=True)
             for k in range(frames):
                 f = render_frame(name, k, scale=scale, seed=seed, raw=raw)
-                _imwrite(img / f"frame_{k:05d}.png", f.left)
-                _imwrite(img / f"frame_{k:05d}R.png", f.right)
-                _imwrite(gtd / f"frame_{k:05d}.png", disparity_png(f.disparity))
+                files = [(img / f"frame_{k:05d}.png", f.left),
+                         (img / f"frame_{k:05d}R.png", f.right),
+                         (gtd / f"frame_{k:05d}.png", disparity_png(f.disparity))]
                 if k >= label_start and (k - label_start) % label_step == 0:
-                    _imwrite(sec / f"frame_{k:05d}.png", f.label)
+                    files.append((sec / f"frame_{k:05d}.png", f.label))
+                if pending is not None:
+                    pending.result()
+                pending = pool.submit(_write_all, files)
                 if bar is not None:
                     if k == 0:
                         bar.set_postfix_str(name, refresh=False)
                     bar.update(1)
+        if pending is not None:
+            pending.result()
     finally:
+        pool.shutdown(wait=True)
         if bar is not None:
             bar.close()
     return names
