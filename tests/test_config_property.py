@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import atexit
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -12,7 +14,8 @@ from bvs.config import Config
 from bvs.errors import ConfigError
 from bvs.modulespec import specs_from_config
 
-_DIR = Path(tempfile.mkdtemp(prefix="bvs-config-prop-"))
+_DIR = Path(tempfile.mkdtemp(prefix="bvs-config-prop-"))  # the strategies name files in it
+atexit.register(shutil.rmtree, _DIR, ignore_errors=True)
 (_DIR / "good.conf").write_text("[inc]\nv = 1\n", encoding="utf-8")
 (_DIR / "loop.conf").write_text("source loop.conf\n", encoding="utf-8")
 (_DIR / "binary.conf").write_bytes(b"\xff\xfe\x00[a]\n")
