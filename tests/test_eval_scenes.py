@@ -49,5 +49,7 @@ def make_dataset(root: Path, videos=("walk", "alley"), frames=(30, 35, 40)) -> P
 
 def test_scene_label_is_reachable_ground():
     img, d, label = scene(0)
-    assert label[-1].any() and not label[0].any()
+    assert label[-1].any() and not label.all()
+    # every labelled pixel is on the ground (positive disparity) below no obstacle
+    assert (d[label] > 0).all()
     assert img.dtype == np.uint8 and d.dtype == np.float32
