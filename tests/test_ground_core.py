@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from test_ground_scenes import INVALID, add_box, add_pole, ground_plane
 
 from bvs import ground
@@ -278,3 +281,18 @@ def test_render_shapes_and_tint():
     assert out[370, 10, 1] > out[370, 10, 0]           # accessible: green tint
     assert tuple(out[200, 250]) == (100, 100, 100)    # the box: untouched image
     assert ground.render(r, d).shape == d.shape + (3,)
+
+
+# -- properties ---------------------------------------------------------------------------------
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(np.float32, (70, 90), elements=st.one_of(
+           st.floats(0, 100, width=32), st.just(np.float32(-10)), st.just(np.float32(np.nan)))),
+       st.sampled_from([8, 16, 32]), st.floats(0, 1))
+def test_section_is_the_critical_threshold_sublevel_set(d, b, frac):
+    r = detect(d, b, min_valid_fraction=frac)
+    score = r.score
+    assert np.all(r.critical[:-1] >= r.critical[1:])
+    assert np.all((r.theta[np.isfinite(r.theta)] >= 0) & (r.theta[np.isfinite(r.theta)] <= np.pi))
+    for t in (0.0, 0.2, PI8, 1.0, np.pi / 2):
+        assert np.array_equal(accessible_section(d, t, b, frac), score <= t)

@@ -17,7 +17,9 @@ gradient is returned as the slope in disparity per pixel,
 
 which for a block with all pixels valid is the thesis' kernel response divided by
 the constant ``B·w·(w + m)``; the angle θ = atan2(∇Y, ∇X) of equation 4.4 is
-therefore unchanged.
+therefore unchanged. With holes, a band's valid pixels need not be centred in it, so a
+little of the other direction's slope leaks in: 20 % random holes in a tilted ground
+plane move θ by 0.01–0.05 rad (the threshold π/8 is 0.39), see the tests.
 
 Block grid and edge blocks
 --------------------------
