@@ -60,8 +60,8 @@ def test_results_json_schema_and_values(evaluated):
 
 
 def test_output_files(evaluated):
-    for name in ("table.md", "table.csv", "plots/roc_pr_grid.png", "examples/best.png",
-                 "examples/worst.png"):
+    for name in ("table.md", "table.csv", "frames.csv", "plots/roc_pr_grid.png",
+                 "examples/best.png", "examples/worst.png"):
         assert (evaluated / name).is_file(), name
     assert cv2.imread(str(evaluated / "plots/roc_pr_grid.png")) is not None
     classes = sorted((evaluated / "examples").glob("*_classes.png"))
@@ -69,6 +69,8 @@ def test_output_files(evaluated):
     img = cv2.imread(str(classes[0]))
     colours = {tuple(int(c) for c in px) for px in img.reshape(-1, 3)}
     assert colours <= {(0, 255, 0), (0, 255, 255), (0, 0, 255), (255, 0, 0)}
+    rows = (evaluated / "frames.csv").read_text().splitlines()
+    assert rows[0].split(",")[:3] == ["video", "frame", "auc_roc"] and len(rows) == 7
     md = (evaluated / "table.md").read_text()
     assert md.count("| Name") == 2 and "| walk" in md and "| alley" in md
 
@@ -167,3 +169,9 @@ def test_bad_dataset_fails_fast_with_check_messages(dataset, tmp_path, capsys):
         beval.evaluate(tmp_path, None, stereo="gt")
     assert main(["eval", str(dataset), "--stereo", "gt", "--set", "ground.bogus=1",
                  "--out", str(tmp_path / "o")]) == 2
+    # a file that check cannot see is broken: the frame is named
+    broken = tmp_path / "broken"
+    shutil.copytree(dataset, broken)
+    layout.disparity_path(broken, "walk", 35).write_bytes(b"not an npz")
+    with pytest.raises(DatasetError, match="'walk' frame 35"):
+        beval.evaluate(broken, None, stereo="precomputed", progress=False)

@@ -15,6 +15,7 @@ from .. import ground
 from ..dataset import Dataset, DatasetError, require
 from .aggregate import aggregate, json_safe
 from .frame import FrameResult, Settings, evaluate_frame
+from .metrics import METRIC_KEYS
 from .sources import SOURCES
 from .tables import table_csv, table_md
 
@@ -85,7 +86,13 @@ def parse_settings(assignments: list[str] | None, stereo: str = "gt") -> dict[st
 
 
 def _worker(args: tuple) -> FrameResult:
-    return evaluate_frame(*args)
+    try:
+        return evaluate_frame(*args)
+    except DatasetError:
+        raise
+    except (OSError, ValueError) as exc:   # unreadable file, bad array: name the frame
+        raise DatasetError(f"{args[0]}: video {args[1]!r} frame {args[2]}: "
+                           f"{type(exc).__name__}: {exc}") from None
 
 
 def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *,
@@ -104,8 +111,9 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         Dataset folder in the thesis layout (:mod:`bvs.dataset.layout`); checked first,
         failing fast with the ``bvs dataset check`` messages.
     out : path, optional
-        Output folder: ``results.json``, ``table.md``, ``table.csv``,
-        ``plots/roc_pr_grid.png``, ``examples/`` and the per-frame ``cache/``.
+        Output folder: ``results.json``, ``table.md``, ``table.csv``, ``frames.csv``
+        (per-frame figures), ``plots/roc_pr_grid.png``, ``examples/`` and the per-frame
+        ``cache/``.
         Without it nothing is written (and nothing cached).
     stereo : {"elas", "sgbm", "precomputed", "gt"}
         Disparity source: ELAS with the thesis' StereoELAS settings, OpenCV SGBM
@@ -209,13 +217,18 @@ def _run(jobs: list[tuple], workers: int, progress: bool) -> list[FrameResult]:
 
 def write_report(results: dict[str, Any], frames: list[FrameResult], dataset: Dataset,
                  out: str | os.PathLike, plots: bool = True) -> None:
-    """Write ``results.json``, ``table.md``, ``table.csv`` and (``plots``) the figures."""
+    """Write ``results.json``, ``table.md``, ``table.csv``, ``frames.csv`` and (``plots``)
+    the figures."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     clean = json_safe({k: v for k, v in results.items() if k != "frames"})
     (out / "results.json").write_text(json.dumps(clean, indent=2, ensure_ascii=False) + "\n")
     (out / "table.md").write_text(table_md(clean))
     (out / "table.csv").write_text(table_csv(clean))
+    lines = ["video,frame," + ",".join(METRIC_KEYS)]
+    lines += [f"{r.video},{r.frame}," + ",".join(repr(float(r.metrics[k])) for k in METRIC_KEYS)
+              for r in frames]
+    (out / "frames.csv").write_text("\n".join(lines) + "\n")
     if plots:
         from .plots import plot_examples, plot_roc_pr_grid
 
