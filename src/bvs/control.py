@@ -151,7 +151,8 @@ class Control:
             ts = clock()
             try:
                 status = h.execute()
-            except Exception:
+            except (Exception, SystemExit):  # sys.exit() in a module must not end a pool
+                # thread (the barrier would wait for it forever) nor the process
                 te = clock()
                 self._record(h, ts, te)
                 self._on_exception(h)
