@@ -9,6 +9,10 @@ from ..framework import BVS
 from .common import add_config_arguments, load_config
 
 
+class _Terminated(BaseException):
+    """SIGTERM in shell mode; a BaseException that module error handling does not catch."""
+
+
 def register(sub) -> None:
     p = sub.add_parser("run", help="run a system (interactive shell unless --no-shell)")
     add_config_arguments(p)
@@ -34,11 +38,13 @@ def run(args) -> int:
                 # End the prompt as EOF would (the loop must be woken, hence threadsafe).
                 app.loop.call_soon_threadsafe(lambda: app.exit(exception=EOFError()))
                 return
-            raise SystemExit(0)  # piped commands: unwinds to system.quit(), teardown runs
+            raise _Terminated  # piped commands: unwinds to system.quit(), teardown runs
 
         old = signal.signal(signal.SIGTERM, terminate)
         try:
             run_shell(system)
+        except _Terminated:
+            pass
         finally:
             signal.signal(signal.SIGTERM, old)
         return 0
