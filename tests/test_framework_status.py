@@ -154,3 +154,27 @@ def test_teardown_errors_are_logged_not_raised(tmp_path, caplog):
     assert r.torn_down == 1
     assert any(rec.name == "bvs.b" and "teardown failed" in rec.getMessage() and rec.exc_info
                for rec in caplog.records)
+
+
+EXITER = """
+import sys
+import bvs
+
+class Exiter(bvs.Module):
+    def setup(self):
+        self.calls = 0
+
+    def execute(self):
+        self.calls += 1
+        if self.calls == 2:
+            sys.exit(3)
+"""
+
+
+@pytest.mark.parametrize("pool", ["", "+"])
+def test_sys_exit_in_a_module_is_an_exception_not_a_hang(tmp_path, pool):
+    (tmp_path / "mods").mkdir()
+    (tmp_path / "mods" / "Exiter.py").write_text(EXITER)
+    with system(tmp_path, f"modules = {pool}x(Exiter)\n") as s:
+        assert s.step(4) == 4
+        assert s.module("x").calls == 4 and s.info.modules["x"].exceptions == 1
