@@ -175,6 +175,16 @@ class Control:
 
     def _on_status(self, h: ModuleHandle, status: Any) -> None:
         s = h.stats
+        try:
+            # Not `status == ...` on the raw value: an array returned by mistake
+            # would raise here, in a pool thread, and hang the barrier.
+            status = Status(status)
+        except (ValueError, TypeError):
+            s.fail += 1
+            h.instance.log.error("execute() returned %s, not a bvs.Status",
+                                 type(status).__name__ if hasattr(status, "__len__")
+                                 else repr(status))
+            return
         if status == Status.OK:
             return
         if status == Status.NOINPUT:
@@ -191,9 +201,6 @@ class Control:
             self._to_unload.append((h, "DONE"))
         elif status == Status.SHUTDOWN:
             self.request_shutdown(h.spec.id)
-        else:
-            s.fail += 1
-            h.instance.log.error("execute() returned %r, not a bvs.Status", status)
 
     def _on_exception(self, h: ModuleHandle) -> None:
         h.stats.exceptions += 1
