@@ -91,6 +91,9 @@ LIBRARIES = {
                     return self.fail(f"no pattern found in call {i}")
                 if what == "BOGUS":
                     return 42
+                if what == "ARRAY":
+                    import numpy
+                    return numpy.zeros(3)
                 return getattr(bvs.Status, what)
 
             def teardown(self):

@@ -178,3 +178,12 @@ def test_sys_exit_in_a_module_is_an_exception_not_a_hang(tmp_path, pool):
     with system(tmp_path, f"modules = {pool}x(Exiter)\n") as s:
         assert s.step(4) == 4
         assert s.module("x").calls == 4 and s.info.modules["x"].exceptions == 1
+
+
+@pytest.mark.parametrize("pool", ["", "+"])
+def test_a_returned_array_is_a_fail_not_a_hang(tmp_path, pool, caplog):
+    with system(tmp_path, f"modules = {pool}m(Status)\n[m]\nscript = ARRAY, OK\n") as s, \
+            caplog.at_level(logging.ERROR):
+        assert s.step(3) == 3
+        assert s.info.modules["m"].fail == 1 and s.module("m").calls == 3
+    assert any("returned ndarray, not a bvs.Status" in r.getMessage() for r in caplog.records)
