@@ -2,12 +2,14 @@
 
 Every pixel inside a triangle takes the disparity that minimises
 
-    E(d) = SAD(f_l(u, v), f_r(u - d, v)) + prior(|d - mu(u, v)|),
+    E(d) = SAD(f_l(u, v), f_r(u - d, v)) + prior(|d - d_p|),
     prior(delta) = (-log(gamma + exp(-delta^2 / (2 sigma^2))) + log(gamma)) / beta,
 
-over the plane candidates ``|d - mu| <= max(ceil(sigma*sradius), 2)`` (prior added) and
-the grid-vector candidates of the pixel's cell (no prior, i.e. prior(inf) = 0). This is
-the paper's energy (eq. 6) divided by beta with its constant removed.
+over the plane candidates ``|d - d_p| <= max(ceil(sigma*sradius), 2)`` around the
+truncated plane disparity ``d_p = int(a*u + b*v + c)`` (prior added) and the grid-vector
+candidates of the pixel's cell (no prior, i.e. prior(inf) = 0). This is the paper's
+energy (eq. 6) divided by beta with its constant removed. On planes steeper than
+``MAX_SLOPE`` along the rows the plane candidates are still tested, without the prior.
 """
 
 from __future__ import annotations
@@ -17,10 +19,11 @@ import math
 import numba as nb
 import numpy as np
 
+from ._simd import sad16
+
 #: planes steeper than this along the rows (|a|, px per px) get no prior: their plane
 #: candidates cost the descriptor SAD alone (measured on the oracle)
 MAX_SLOPE = 0.7
-PLANE_ROUND = 0.0
 
 
 @nb.njit(nogil=True, cache=True)
@@ -65,17 +68,9 @@ def rasterize(verts, triangles, width, height):
     return out
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
-def _sad16(a, b):
-    s = 0
-    for k in range(16):
-        s += abs(np.int32(a[k]) - np.int32(b[k]))
-    return s
-
-
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, dmax, radius,
-           beta, gamma, sigma, match_texture, sub):
+           prior, match_texture, sub):
     h, w, _ = src.shape
     oh = h // sub
     ow = w // sub
@@ -83,10 +78,9 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
     steep = np.empty(planes.shape[0], np.bool_)
     for t in range(planes.shape[0]):
         steep[t] = abs(planes[t, 0]) >= MAX_SLOPE
-    two_s2 = 2.0 * sigma * sigma
-    log_g = math.log(gamma)
     for ov in nb.prange(oh):
         v = ov * sub
+        row = v * w
         for ou in range(ow):
             u = ou * sub
             t = tri[v, u]
@@ -94,8 +88,8 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
                 continue
             if match_texture > 0 and tex[v, u] < match_texture:
                 continue
-            a = src[v, u]
-            best = 1e30
+            ia = (row + u) * 16
+            best = np.int64(1) << 40
             bd = -1
             cell = (v // grid_size) * gw + u // grid_size
             for k in range(counts[cell]):
@@ -103,30 +97,38 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
                 ut = u + sign * d
                 if ut < 0 or ut >= w:
                     continue
-                c = np.float64(_sad16(a, dst[v, ut]))
+                c = sad16(src, ia, dst, (row + ut) * 16) * 64
                 if c < best:
                     best = c
                     bd = d
-            if True:
-                mu = planes[t, 0] * u + planes[t, 1] * v + planes[t, 2]
-                dp = int(mu + PLANE_ROUND)
-                lo = max(dmin, dp - int(radius))
-                hi = min(dmax, dp + int(radius))
-                for d in range(lo, hi + 1):
-                    ut = u + sign * d
-                    if ut < 0 or ut >= w:
-                        continue
-                    delta = d - dp
-                    prior = (log_g - math.log(gamma + math.exp(-delta * delta / two_s2))) / beta
-                    if steep[t]:
-                        prior = 0.0
-                    c = _sad16(a, dst[v, ut]) + prior
-                    if c < best:
-                        best = c
-                        bd = d
+            dp = int(planes[t, 0] * u + planes[t, 1] * v + planes[t, 2])
+            lo = max(dmin, dp - radius)
+            hi = min(dmax, dp + radius)
+            use_prior = not steep[t]
+            for d in range(lo, hi + 1):
+                ut = u + sign * d
+                if ut < 0 or ut >= w:
+                    continue
+                c = sad16(src, ia, dst, (row + ut) * 16) * 64
+                if use_prior:
+                    c += prior[abs(d - dp)]
+                if c < best:
+                    best = c
+                    bd = d
             if bd >= 0:
                 out[ov, ou] = bd
     return out
+
+
+def prior_table(params, radius: int) -> np.ndarray:
+    """The prior of integer offsets 0..radius from the plane, in 1/64 SAD units.
+
+    ``prior(delta) = (-log(gamma + exp(-delta^2 / (2 sigma^2))) + log(gamma)) / beta``,
+    rounded to a fixed point of 1/64 so that costs compare exactly in integers.
+    """
+    delta = np.arange(radius + 1, dtype=np.float64)
+    p = (np.log(params.gamma) - np.log(params.gamma + np.exp(-delta**2 / (2 * params.sigma**2))))
+    return np.round(p / params.beta * 64).astype(np.int64)
 
 
 def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, cand, counts, gw, params,
@@ -141,5 +143,4 @@ def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, cand, counts, g
     sub = 2 if params.subsampling else 1
     return _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float64),
                   cand, counts, gw, params.grid_size, 1 if right else -1, params.disp_min,
-                  params.disp_max, float(radius), params.beta, params.gamma, params.sigma,
-                  params.match_texture, sub)
+                  params.disp_max, radius, prior_table(params, radius), params.match_texture, sub)

@@ -13,7 +13,7 @@ DV_OFFSETS = ((0, -1), (-1, 0), (1, 0), (0, 1))
 BORDER = 3
 
 
-@nb.njit(nogil=True, cache=True)
+@nb.njit(nogil=True, cache=True, parallel=True)
 def _sobel8(img):
     """3x3 Sobel responses mapped to 8 bits: clamp((r >> 2) + 128, 0, 255).
 
@@ -23,7 +23,7 @@ def _sobel8(img):
     h, w = img.shape
     du = np.full((h, w), 128, np.uint8)
     dv = np.full((h, w), 128, np.uint8)
-    for v in range(1, h - 1):
+    for v in nb.prange(1, h - 1):
         for u in range(1, w - 1):
             a = np.int32(img[v - 1, u - 1])
             b = np.int32(img[v - 1, u])
@@ -45,27 +45,63 @@ def _sobel8(img):
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _assemble(du, dv):
     h, w = du.shape
-    desc = np.zeros((h, w, 16), np.uint8)
-    for v in nb.prange(BORDER, h - BORDER):
-        for u in range(BORDER, w - BORDER):
-            o = desc[v, u]
-            o[0] = du[v - 2, u]
-            o[1] = du[v - 1, u - 2]
-            o[2] = du[v - 1, u]
-            o[3] = du[v - 1, u + 2]
-            o[4] = du[v, u - 1]
-            o[5] = du[v, u]
-            o[6] = du[v, u]
-            o[7] = du[v, u + 1]
-            o[8] = du[v + 1, u - 2]
-            o[9] = du[v + 1, u]
-            o[10] = du[v + 1, u + 2]
-            o[11] = du[v + 2, u]
-            o[12] = dv[v - 1, u]
-            o[13] = dv[v, u - 1]
-            o[14] = dv[v, u + 1]
-            o[15] = dv[v + 1, u]
-    return desc
+    desc = np.empty((h, w, 16), np.uint8)  # np.zeros is slow in numba: zero the border only
+    tex = np.empty((h, w), np.int32)
+    for v in nb.prange(h):
+        inner = BORDER <= v < h - BORDER
+        for u in range(w):
+            if not inner or u < BORDER or u >= w - BORDER:
+                for k in range(16):
+                    desc[v, u, k] = 0
+                tex[v, u] = 2048  # a zero descriptor has texture 16 * 128
+                continue
+            b0 = du[v - 2, u]
+            b1 = du[v - 1, u - 2]
+            b2 = du[v - 1, u]
+            b3 = du[v - 1, u + 2]
+            b4 = du[v, u - 1]
+            b5 = du[v, u]
+            b7 = du[v, u + 1]
+            b8 = du[v + 1, u - 2]
+            b9 = du[v + 1, u]
+            b10 = du[v + 1, u + 2]
+            b11 = du[v + 2, u]
+            b12 = dv[v - 1, u]
+            b13 = dv[v, u - 1]
+            b14 = dv[v, u + 1]
+            b15 = dv[v + 1, u]
+            desc[v, u, 0] = b0
+            desc[v, u, 1] = b1
+            desc[v, u, 2] = b2
+            desc[v, u, 3] = b3
+            desc[v, u, 4] = b4
+            desc[v, u, 5] = b5
+            desc[v, u, 6] = b5
+            desc[v, u, 7] = b7
+            desc[v, u, 8] = b8
+            desc[v, u, 9] = b9
+            desc[v, u, 10] = b10
+            desc[v, u, 11] = b11
+            desc[v, u, 12] = b12
+            desc[v, u, 13] = b13
+            desc[v, u, 14] = b14
+            desc[v, u, 15] = b15
+            tex[v, u] = (abs(np.int32(b0) - 128) + abs(np.int32(b1) - 128)
+                         + abs(np.int32(b2) - 128) + abs(np.int32(b3) - 128)
+                         + abs(np.int32(b4) - 128) + 2 * abs(np.int32(b5) - 128)
+                         + abs(np.int32(b7) - 128) + abs(np.int32(b8) - 128)
+                         + abs(np.int32(b9) - 128) + abs(np.int32(b10) - 128)
+                         + abs(np.int32(b11) - 128) + abs(np.int32(b12) - 128)
+                         + abs(np.int32(b13) - 128) + abs(np.int32(b14) - 128)
+                         + abs(np.int32(b15) - 128))
+    return desc, tex
+
+
+def descriptor_and_texture(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`descriptor` and :func:`texture` of a grey image in one pass."""
+    img = np.ascontiguousarray(img, dtype=np.uint8)
+    du, dv = _sobel8(img)
+    return _assemble(du, dv)
 
 
 def descriptor(img: np.ndarray) -> np.ndarray:
@@ -91,9 +127,7 @@ def descriptor(img: np.ndarray) -> np.ndarray:
     >>> int(d[4, 4, 0]), int(d[0, 0, 0])
     (128, 0)
     """
-    img = np.ascontiguousarray(img, dtype=np.uint8)
-    du, dv = _sobel8(img)
-    return _assemble(du, dv)
+    return descriptor_and_texture(img)[0]
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)

@@ -8,7 +8,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from . import dense, grid, postprocess, support, triangulation
-from .descriptor import descriptor, texture
+from .descriptor import descriptor_and_texture
 from .params import Params
 
 
@@ -97,10 +97,8 @@ def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = Non
     t = _Timer(timings)
     h, w = left.shape
     with t("descriptor"):
-        desc_l = descriptor(left)
-        desc_r = descriptor(right)
-        tex_l = texture(desc_l)
-        tex_r = texture(desc_r)
+        desc_l, tex_l = descriptor_and_texture(left)
+        desc_r, tex_r = descriptor_and_texture(right)
     with t("support points"):
         g = support.candidate_grid(desc_l, desc_r, tex_l, tex_r, p)
         g = support.remove_inconsistent(g, p)

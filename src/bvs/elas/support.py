@@ -11,61 +11,56 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ._simd import sad64
+
 #: the four diagonal sample offsets (du, dv) of a support-point descriptor
 DIAGONALS = ((-2, -2), (2, -2), (-2, 2), (2, 2))
 _HUGE = np.int32(2**30)
-OFFSETS = DIAGONALS
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _rows64(desc, step, nv, offsets):
-    """For each candidate row v = iv*step: the concatenated descriptors at ``offsets``
-    of every u (16 bytes per offset)."""
+def _rows64(desc, step, nv):
+    """For each candidate row v = iv*step: the 64-byte diagonal descriptor of every u.
+
+    Bytes 16k..16k+15 are the descriptor at ``DIAGONALS[k]``; 0 where that lies outside.
+    """
     h, w, _ = desc.shape
-    n = offsets.shape[0]
-    m = 0
-    for i in range(n):
-        m = max(m, abs(offsets[i, 0]), abs(offsets[i, 1]))
-    out = np.zeros((nv, w, 16 * n), np.uint8)
-    for iv in nb.prange(1, nv):
+    out = np.empty((nv, w, 64), np.uint8)  # np.zeros is slow in numba
+    for iv in nb.prange(nv):
         v = iv * step
-        if v - m < 0 or v + m > h - 1:
-            continue
-        for u in range(m, w - m):
-            o = out[iv, u]
-            for i in range(n):
-                for k in range(16):
-                    o[16 * i + k] = desc[v + offsets[i, 1], u + offsets[i, 0], k]
+        ok_row = iv >= 1 and v - 2 >= 0 and v + 2 <= h - 1
+        for u in range(w):
+            if not ok_row or u < 2 or u > w - 3:
+                for k in range(64):
+                    out[iv, u, k] = 0
+                continue
+            for k in range(16):
+                out[iv, u, k] = desc[v - 2, u - 2, k]
+                out[iv, u, 16 + k] = desc[v - 2, u + 2, k]
+                out[iv, u, 32 + k] = desc[v + 2, u - 2, k]
+                out[iv, u, 48 + k] = desc[v + 2, u + 2, k]
     return out
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
-def _sad64(a, b):
-    s = 0
-    for k in range(a.shape[0]):
-        s += abs(np.int32(a[k]) - np.int32(b[k]))
-    return s
-
-
 @nb.njit(nogil=True, cache=True)
-def _unique_match(src, dst, u, sign, dmin, dmax, threshold):
-    """Best disparity of ``src[u]`` against ``dst[u + sign*d]``, or -1 when not unique.
+def _unique_match(src, dst, base, w, u, sign, dmin, dmax, threshold):
+    """Best disparity of row-descriptor ``u`` of ``src`` against ``dst[u + sign*d]``, or -1.
 
-    Needs at least 10 disparities whose target lies inside the image. Unique means
+    Both are (rows, w, 64) arrays; ``base`` is the flat offset of the row. Needs at least
+    10 disparities whose target lies inside the image. Unique means
     best < threshold * second-best (second-best over all other disparities).
     """
-    w = src.shape[0]
     min1 = _HUGE
     min2 = _HUGE
     best = -1
     nvalid = 0
-    a = src[u]
+    ia = base + u * 64
     for d in range(dmin, dmax + 1):
         ut = u + sign * d
         if ut < 2 or ut > w - 3:
             continue
         nvalid += 1
-        c = _sad64(a, dst[ut])
+        c = sad64(src, ia, dst, base + ut * 64)
         if c < min1:
             min2 = min1
             min1 = c
@@ -88,19 +83,20 @@ def _candidates(l64, r64, tex_l, tex_r, step, nu, nv, dmin, dmax, threshold, min
         v = iv * step
         if v - 2 < 3 or v + 2 > h - 4:
             continue
+        base = iv * w * 64
         for iu in range(1, nu):
             u = iu * step
             if u - 2 < 3 or u + 2 > w - 4:
                 continue
             if tex_l[v, u] < min_texture:
                 continue
-            d = _unique_match(l64[iv], r64[iv], u, -1, dmin, dmax, threshold)
+            d = _unique_match(l64, r64, base, w, u, -1, dmin, dmax, threshold)
             if d < 0:
                 continue
             ur = u - d
             if tex_r[v, ur] < min_texture:
                 continue
-            dr = _unique_match(r64[iv], l64[iv], ur, 1, dmin, dmax, threshold)
+            dr = _unique_match(r64, l64, base, w, ur, 1, dmin, dmax, threshold)
             if dr >= 0 and abs(d - dr) <= lr_threshold:
                 grid[iv, iu] = d
     return grid
@@ -118,9 +114,8 @@ def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
     step = params.candidate_stepsize
     h, w = tex_l.shape
     nu, nv = w // step, h // step
-    offs = np.array(OFFSETS, np.int64)
-    l64 = _rows64(desc_l, step, nv, offs)
-    r64 = _rows64(desc_r, step, nv, offs)
+    l64 = _rows64(desc_l, step, nv)
+    r64 = _rows64(desc_r, step, nv)
     return _candidates(l64, r64, tex_l, tex_r, step, nu, nv, params.disp_min,
                        params.disp_max, params.support_threshold, params.support_texture,
                        params.lr_threshold)
