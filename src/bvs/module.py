@@ -58,6 +58,20 @@ class Module:
         Option values given directly; they beat the config.
     """
 
+    #: Names the framework sets on every instance; connectors and options may not use them.
+    RESERVED = frozenset({"id", "section", "config", "info", "log", "inputs", "outputs",
+                          "last_message", "_ports"})
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        for attr, value in vars(cls).items():
+            if isinstance(value, Input | Output | Option) and (
+                    attr in cls.RESERVED or callable(getattr(Module, attr, None))):
+                kind = type(value).__name__
+                raise TypeError(f"{cls.__name__}.{attr}: a {kind} may not be called {attr!r}, "
+                                "which bvs.Module uses itself; pick another attribute name "
+                                f"and keep the config name with {kind}(..., name={attr!r})")
+
     onError = Option(str, "skip", "what an exception in execute() does: skip, unload, shutdown",
                      choices=("skip", "unload", "shutdown"))
 
@@ -110,7 +124,8 @@ class Module:
         self._ports[name] = port
         (self.inputs if direction == "input" else self.outputs)[name] = port
         attr = attr or name
-        if attr.isidentifier() and (attr not in self.__dict__ or attr == name):
+        if attr.isidentifier() and attr not in self.RESERVED and attr not in self.__dict__ \
+                and not callable(getattr(Module, attr, None)):
             self.__dict__[attr] = port
         return port
 
