@@ -243,3 +243,12 @@ def test_sigterm_with_piped_commands_tears_down(tmp_path):
     assert proc.returncode == 0, err
     assert out_file.read_text().splitlines()[-1] == "closed"
     assert Path(f"{out_file}.teardown").exists()
+
+
+def test_log_system_off_silences_the_run(capsys):
+    assert main(["run", str(EXAMPLE), "--no-shell", "--set", "bvs.logSystem=off"]) == 0
+    out, err = capsys.readouterr()
+    assert len(out.splitlines()) == 10
+    assert "[2|control]" not in err  # the drain notice is a log line: gone
+    assert main(["run", str(EXAMPLE), "--no-shell"]) == 0
+    assert "[2|control] shutdown requested by counter" in capsys.readouterr().err
