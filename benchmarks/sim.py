@@ -1,59 +1,70 @@
 """Rendering speed of ``bvs sim``: stereo frames per second at 514x384 and 1028x768.
 
-Run: ``.venv/bin/python benchmarks/sim.py [--frames N] [--videos a,b]``. A stereo frame
-is both views, ground-truth disparity of both, the label and the camera response
-(``render_frame``); "with writing" adds the PNG files of :func:`bvs.sim.generate`.
-The first (JIT-compiling) frame is excluded from the timings.
+Run: ``.venv/bin/python benchmarks/sim.py [--frames N] [--videos a,b]``.
+
+A stereo frame is what :func:`bvs.sim.render_frame` does: both views, ground-truth
+disparity of both, the label and the camera response; "+write" adds the PNG files that
+:func:`bvs.sim.generate` writes (left, right, uint16 disparity, label every 5th frame).
+The JIT-compiling first frame is excluded. Every frame is timed on its own and the median
+is reported (robust to other processes on a shared machine), with the 90th percentile.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
+from pathlib import Path
 
 import numba
+import numpy as np
 
-from bvs.sim import generate, render_frame
+from bvs.sim import render_frame
+from bvs.sim.writer import _write_all, disparity_png
 
 
-def bench_render(videos, frames, scale, raw=False):
+def per_frame_times(videos, frames, scale, raw=False, write=False):
     render_frame(videos[0], 0, scale=scale, raw=raw)  # warm up (JIT, rays)
-    t = time.perf_counter()
-    n = 0
-    for v in videos:
-        for k in range(frames):
-            render_frame(v, 30 + k, scale=scale, raw=raw)
-            n += 1
-    return n / (time.perf_counter() - t)
-
-
-def bench_generate(videos, frames, scale):
+    times = []
     with tempfile.TemporaryDirectory() as d:
-        generate(d, videos=videos[:1], frames=1, scale=scale, progress=False)
-        t = time.perf_counter()
-        generate(d, videos=videos, frames=frames, scale=scale, progress=False)
-        return len(videos) * frames / (time.perf_counter() - t)
+        for v in videos:
+            for k in range(30, 30 + frames):
+                t = time.perf_counter()
+                f = render_frame(v, k, scale=scale, raw=raw)
+                if write:
+                    p = Path(d)
+                    files = [(p / "l.png", f.left), (p / "r.png", f.right),
+                             (p / "d.png", disparity_png(f.disparity))]
+                    if k % 5 == 0:
+                        files.append((p / "s.png", f.label))
+                    _write_all(files)
+                times.append(time.perf_counter() - t)
+    return np.array(times)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--frames", type=int, default=20)
-    ap.add_argument("--videos", default="sidewalk,street,corridor")
+    ap.add_argument("--videos", default="sidewalk,street,corridor,alley")
     a = ap.parse_args()
     videos = a.videos.split(",")
-    print(f"numba threads: {numba.get_num_threads()}; videos {videos}, {a.frames} frames each")
-    rows = []
-    for scale, label in ((0.5, "514x384"), (1.0, "1028x768")):
-        r = bench_render(videos, a.frames, scale)
-        g = bench_generate(videos, a.frames, scale)
-        raw = bench_render(videos, max(a.frames // 2, 1), scale, raw=True)
-        rows.append((label, r, g, raw))
-    print("| size | render fps | render+write fps | raw fps | s/frame |")
+    print(f"numba threads {numba.get_num_threads()}, load average {os.getloadavg()[0]:.2f}; "
+          f"videos {videos}, {a.frames} frames each")
+    print("| size | mode | median s/frame | frames/s (median) | p90 s/frame |")
     print("|---|---|---|---|---|")
-    for label, r, g, raw in rows:
-        print(f"| {label} | {r:.1f} | {g:.1f} | {raw:.1f} | {1 / g:.3f} |")
-    print(f"ratio 514x384 / 1028x768 (render): {rows[0][1] / rows[1][1]:.2f}")
+    med = {}
+    for scale, label in ((0.5, "514x384"), (1.0, "1028x768")):
+        for mode, kw in (("render", {}), ("render+write", {"write": True}),
+                         ("raw render", {"raw": True})):
+            n = a.frames if mode != "raw render" else max(a.frames // 2, 1)
+            t = per_frame_times(videos, n, scale, **kw)
+            m = float(np.median(t))
+            med[(label, mode)] = m
+            print(f"| {label} | {mode} | {m:.3f} | {1 / m:.1f} | {np.percentile(t, 90):.3f} |")
+    print(f"ratio 1028x768 / 514x384 render time: "
+          f"{med[('1028x768', 'render')] / med[('514x384', 'render')]:.2f} (pixels: 4.0)")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
