@@ -11,7 +11,8 @@ class Params:
     """ELAS parameters. The defaults are the ROBOTICS preset.
 
     See ``reference/elas.md`` (table "Parameters (23) and the two presets") for the meaning
-    of each field. Boolean switches accept ``0/1`` as well as ``False/True``.
+    of each field. Boolean switches accept ``0/1`` as well as ``False/True``; numbers may
+    also be given as strings (``"128"``), as they come from config files.
 
     Examples
     --------
@@ -49,9 +50,20 @@ class Params:
         for f in fields(self):
             value = getattr(self, f.name)
             kind = {"int": int, "float": float, "bool": bool}[f.type]
-            if isinstance(value, str):
-                raise ValueError(f"ELAS parameter {f.name} must be a number, got {value!r}")
+            if isinstance(value, str):  # from a config file or --set name=value
+                text = value.strip().lower()
+                if kind is bool and text in ("true", "yes", "on", "false", "no", "off"):
+                    value = text in ("true", "yes", "on")
+                else:
+                    try:
+                        value = float(text)
+                    except ValueError:
+                        raise ValueError(f"ELAS parameter {f.name} must be a number, got "
+                                         f"{value!r}") from None
             if kind is bool:
+                if value not in (0, 1):
+                    raise ValueError(f"ELAS parameter {f.name} must be 0/1 or a bool, got "
+                                     f"{value!r}")
                 value = bool(value)
             elif kind is int:
                 if float(value) != int(value):

@@ -214,7 +214,7 @@ def adaptive_mean(d: np.ndarray) -> np.ndarray:
     Examples
     --------
     >>> d = np.full((9, 9), 5, np.float32); d[4, 4] = 6
-    >>> 5 < adaptive_mean(d)[4, 4] < 6
+    >>> bool(5 < adaptive_mean(d)[4, 4] < 6)
     True
     """
     return _amean(np.ascontiguousarray(d, np.float32), AMEAN_TAPS[0], AMEAN_TAPS[1])
