@@ -193,3 +193,33 @@ def test_low_step_in_passage_is_walkable_and_labelled():
     lab = f.label > 0
     assert (lab & (np.abs(y - 0.1) < 1e-3)).sum() > 50     # the step's top, beyond it
     assert (lab & (y > 0.01) & (y < 0.09)).sum() > 5       # its 0.1 m front face
+
+
+def test_sun_shadow_of_a_box_falls_where_geometry_says():
+    from bvs.sim.shadow import build_shadow_map
+
+    pave = Material("noise", 0.5, 0.2, 0.3)
+    sc = Scene(sun=(1.0, 1.0, 0.0), ambient=0.5)
+    sc.add(Quad((-6, 0, -2), (12, 0, 0), (0, 0, 20), pave, ground=True))
+    sc.add(Box((0.0, 0.5, 5.0), (1.0, 1.0, 1.0), pave))
+    prims, mats, corners = sc.pack()
+    shadow = build_shadow_map(*sc.static(), sc.sun, (-6, -1, -2), (6, 3, 18), texel=0.02)
+    rig = make_rig(SCALE)
+    R = camera_rotation(0.0, np.radians(25), 0.0)
+    pos = np.array([0.0, 1.4, 0.0])
+    rays = pinhole_rays(rig.K1, rig.size)
+    kw = dict(sun=sc.sun, ambient=sc.ambient, sky=0.9)
+    lit, depth, _ = render_view(prims, mats, corners, rays, R, pos, rig.K1, **kw)
+    shaded, depth2, _ = render_view(prims, mats, corners, rays, R, pos, rig.K1, shadow=shadow,
+                                    **kw)
+    assert np.array_equal(depth, depth2)
+    hit = (rays @ R.T) * depth[..., None] + pos
+    ground = (depth > 0) & (np.abs(hit[..., 1]) < 1e-3)
+    # sun at 45 degrees from +X: the 1 m box shades X in [-1.5, -0.5] beside it
+    inside = ground & (hit[..., 0] > -1.4) & (hit[..., 0] < -0.6) & (
+        np.abs(hit[..., 2] - 5.0) < 0.4)
+    outside = ground & ((hit[..., 0] > 0.6) | (hit[..., 2] < 4.0))
+    assert inside.sum() > 20 and outside.sum() > 100
+    lam = 1 / np.sqrt(2)  # n·L on the ground
+    np.testing.assert_allclose(shaded[inside] / lit[inside], 0.5 / (0.5 + 0.5 * lam), rtol=1e-4)
+    np.testing.assert_array_equal(shaded[outside], lit[outside])

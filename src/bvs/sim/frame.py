@@ -14,6 +14,7 @@ from .labels import accessible_section
 from .photometric import Photometric, expose, vignette
 from .render import pinhole_rays, render_view
 from .scenes import build_scene, resolve_name
+from .shadow import build_shadow_map
 
 
 @dataclass
@@ -51,6 +52,19 @@ def video_seed(name: str, seed: int) -> list[int]:
 @lru_cache(maxsize=32)
 def _scene(name: str, seed: int):
     return build_scene(name, np.random.default_rng(video_seed(name, seed)))
+
+
+SHADOW_CHUNK = 20.0  # metres of path per shadow map
+
+
+@lru_cache(maxsize=4)
+def _shadow(name: str, seed: int, chunk: int):
+    """Shadow map of the static scene around path section ``chunk`` (see bvs.sim.shadow)."""
+    scene = _scene(name, seed)[0]
+    prims, corners = scene.static()
+    z0 = chunk * SHADOW_CHUNK
+    return build_shadow_map(prims, corners, scene.sun, (-16.0, -1.5, z0 - 10.0),
+                            (16.0, 12.5, z0 + SHADOW_CHUNK + 40.0))
 
 
 @lru_cache(maxsize=8)
@@ -119,7 +133,8 @@ def render_frame(video: str, frame: int, *, scale: float = 1.0, seed: int = 0,
     pos, yaw, pitch, roll = walk.pose(t, phases)
     Rwc = camera_rotation(yaw, pitch, roll)
     prims, mats, corners = scene.pack(t)
-    common = dict(sun=scene.sun, ambient=scene.ambient, sky=scene.sky)
+    shadow = _shadow(video, int(seed), int(pos[2] // SHADOW_CHUNK)) if scene.shadows else None
+    common = dict(sun=scene.sun, ambient=scene.ambient, sky=scene.sky, shadow=shadow)
     fB = rig.fx * rig.baseline
 
     def view(key, rot, origin, K, distorted=False):

@@ -27,6 +27,33 @@ from .scene import BOX, QUAD, WALK_SIDES, WALK_TOP
 from .textures import shade_texture
 
 INF = 1e30
+SHADOW_PARAMS = 13  # shadow map: e1(3) e2(3) L(3) a0 b0 texel enabled (see bvs.sim.shadow)
+
+
+@njit(cache=True, nogil=True)
+def lit_fraction(smap, sp, x, y, z, lam):
+    """Fraction of sunlight reaching ``(x, y, z)`` in [0, 1] (2x2 percentage-closer filter)."""
+    if sp[12] == 0.0:
+        return 1.0
+    a = x * sp[0] + y * sp[1] + z * sp[2]
+    b = x * sp[3] + y * sp[4] + z * sp[5]
+    c = x * sp[6] + y * sp[7] + z * sp[8]
+    texel = sp[11]
+    u = (a - sp[9]) / texel - 0.5
+    v = (b - sp[10]) / texel - 0.5
+    j0 = int(math.floor(u))
+    i0 = int(math.floor(v))
+    H, W = smap.shape
+    if i0 < 0 or j0 < 0 or i0 + 1 >= H or j0 + 1 >= W:
+        return 1.0
+    fu = u - j0
+    fv = v - i0
+    bias = 0.02 + 1.5 * texel * math.sqrt(max(1.0 - lam * lam, 0.0)) / max(lam, 0.05)
+    s00 = 1.0 if c >= smap[i0, j0] - bias else 0.0
+    s01 = 1.0 if c >= smap[i0, j0 + 1] - bias else 0.0
+    s10 = 1.0 if c >= smap[i0 + 1, j0] - bias else 0.0
+    s11 = 1.0 if c >= smap[i0 + 1, j0 + 1] - bias else 0.0
+    return (s00 * (1 - fu) + s01 * fu) * (1 - fv) + (s10 * (1 - fu) + s11 * fu) * fv
 
 
 @njit(cache=True, nogil=True)
@@ -198,7 +225,7 @@ def bin_tiles(ranges, h, w, tile):
 
 @njit(cache=True, nogil=True, parallel=True)
 def trace(rays, rot, origin, prims, mats, offsets, indices, tile, sun, ambient, sky, inv_f,
-          albedo_out, depth_out, walk_out):
+          smap, sparams, albedo_out, depth_out, walk_out):
     """Cast one ray per pixel; fill brightness (0..1), depth ``t`` (0 = sky) and walk flag.
 
     Only the primitives binned to a pixel's tile (:func:`bin_tiles`) are intersected.
@@ -247,6 +274,8 @@ def trace(rays, rot, origin, prims, mats, offsets, indices, tile, sun, ambient, 
             foot = best * dn * inv_f / max(-cosi, 0.15)
             a = shade_texture(mats[int(p[1])], s, t, foot)
             lam = max(nx * sun[0] + ny * sun[1] + nz * sun[2], 0.0)
+            if lam > 0.0:
+                lam *= lit_fraction(smap, sparams, hx, hy, hz, lam)
             albedo_out[i, j] = a * (ambient + (1.0 - ambient) * lam)
             depth_out[i, j] = best
             walk_out[i, j] = walk
@@ -329,13 +358,14 @@ def distorted_ranges(ranges: np.ndarray, rays: np.ndarray, K: np.ndarray) -> np.
 def render_view(prims: np.ndarray, mats: np.ndarray, corners: np.ndarray, rays: np.ndarray,
                 rot: np.ndarray, origin: np.ndarray, K: np.ndarray, *, sun, ambient: float,
                 sky: float, cull_margin: float = 2.0, distorted: bool = False,
-                cull: bool = True):
+                cull: bool = True, shadow=None):
     """Render one camera: ``(brightness float32, depth float32, walk uint8)``, each ``(h, w)``.
 
     ``K`` is used for view culling and the pixel footprint only; the geometry comes from
     ``rays`` (camera frame, ``z = 1``), ``rot`` (camera-to-world) and ``origin``. A
     ``distorted`` camera (rays not those of ``K``) is culled with :func:`distorted_ranges`;
-    ``cull=False`` intersects every primitive at every pixel.
+    ``cull=False`` intersects every primitive at every pixel. ``shadow`` is a
+    ``(map, params)`` pair of :func:`bvs.sim.shadow.build_shadow_map` (None: no shadows).
     """
     h, w = rays.shape[:2]
     rot = np.ascontiguousarray(rot, dtype=np.float64)
@@ -351,6 +381,8 @@ def render_view(prims: np.ndarray, mats: np.ndarray, corners: np.ndarray, rays: 
     alb = np.empty((h, w), np.float32)
     dep = np.empty((h, w), np.float32)
     walk = np.empty((h, w), np.uint8)
+    smap, sparams = shadow if shadow is not None else (np.zeros((1, 1), np.float32),
+                                                       np.zeros(SHADOW_PARAMS))
     trace(rays, rot, origin, prims, mats, offsets, indices, TILE, sun, float(ambient),
-          float(sky), 1.0 / float(K[0, 0]), alb, dep, walk)
+          float(sky), 1.0 / float(K[0, 0]), smap, sparams, alb, dep, walk)
     return alb, dep, walk

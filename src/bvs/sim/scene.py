@@ -130,6 +130,7 @@ class Scene:
     sky: float = 0.92
     step_limit: float = 0.15
     max_slope_deg: float = 20.0
+    shadows: bool = True
 
     def add(self, *prims: Primitive) -> Scene:
         self.prims.extend(prims)
@@ -157,6 +158,12 @@ class Scene:
             rows[i, 3:6] = p.center_at(t)
             corners[i] = p.corners(t)
         return rows, mat, corners
+
+    def static(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(prims, corners)`` of the primitives that do not move (shadow casters)."""
+        rows, _, corners = self.pack(0.0)
+        keep = [i for i, p in enumerate(self.prims) if not (isinstance(p, Box) and any(p.velocity))]
+        return np.ascontiguousarray(rows[keep]), corners[keep]
 
     def _pack(self, t: float):
         mats: dict[Material, int] = {}

@@ -267,7 +267,7 @@ def car_video(rng):
 
 
 def corridor(rng):
-    sc = Scene(sun=(0.1, 1.0, 0.3), ambient=0.72, sky=0.2)
+    sc = Scene(sun=(0.1, 1.0, 0.3), ambient=0.72, sky=0.2, shadows=False)
     w, h, L = 1.1, 2.8, 45.0
     sc.add(ground(-w, w, -4, L, FLOOR))
     sc.add(wall_x(-w, -4, L, h, PLASTER), wall_x(w, -4, L, h, PLASTER))
@@ -367,7 +367,7 @@ def pan(rng):
 
 
 def passage(rng):
-    sc = Scene()
+    sc = Scene(ambient=0.7, shadows=False)  # roofed
     zs = 20.0  # one 0.1 m step up (below the step limit: walkable)
     sc.add(ground(-2.5, 2.5, -6, zs, PAVING))
     sc.add(box(-2.5, 2.5, 0.0, 0.1, zs, 50, PAVING, walk_top=True, climbable=True))
@@ -411,7 +411,7 @@ def ramp(rng):
 
 
 def ridge(rng):
-    sc = Scene()
+    sc = Scene(shadows=False)  # overcast snow: deliberately low texture
     w, L, rise = 0.6, 14.0, 2.2
     run = rise / math.tan(math.radians(40))
     sc.add(ground(-w, w, -6, L, SNOW))

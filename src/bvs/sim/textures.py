@@ -137,7 +137,7 @@ def shade_texture(mat: np.ndarray, s: float, t: float, footprint: float) -> floa
         v = joint + (tile - joint) * inside
     elif kind == ASPHALT:
         v = alb * (1.0 + 0.25 * con * fbm(s, t, 3.0, 3, footprint, seed + 1)
-                   + con * fbm(s, t, sc, 5, footprint, seed))
+                   + con * fbm(s, t, sc, 7, footprint, seed))
     elif kind == STRIPES:
         p = mat[4]
         k = np.floor(s / p)
