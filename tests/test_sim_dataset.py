@@ -114,3 +114,14 @@ def test_cli_list(capsys):
     assert main(["sim", "unused", "--list"]) == 0
     out = capsys.readouterr().out
     assert out.count("\n") == 20 and "sidewalk_leveled" in out and "Flower-box" in out
+
+
+def test_cli_in_a_fresh_process_gives_the_same_bytes_as_the_api(tmp_path):
+    import subprocess
+    import sys
+
+    args = ["--videos", "bicycle", "--frames", "31", "--scale", "0.1", "--seed", "9"]
+    subprocess.run([sys.executable, "-m", "bvs.cli.main", "sim", str(tmp_path / "cli"), *args,
+                    "--no-progress"], check=True, capture_output=True)
+    generate(tmp_path / "api", videos="bicycle", frames=31, scale=0.1, seed=9, progress=False)
+    assert _digest(tmp_path / "cli") == _digest(tmp_path / "api")
