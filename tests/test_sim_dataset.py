@@ -46,6 +46,17 @@ def test_cli_writes_the_thesis_layout(tmp_path, capsys):
     assert "wrote 2 video(s)" in capsys.readouterr().out
 
 
+def test_thesis_frame_counts():
+    from bvs.sim import SCENES
+    from bvs.sim.writer import frame_counts
+
+    assert sum(s.thesis_frames for s in SCENES.values()) == 7789  # thesis figure 4.4
+    assert frame_counts(["sign", "ridge"], "thesis") == {"sign": 137, "ridge": 193}
+    assert frame_counts(["sign"], "12") == {"sign": 12}
+    with pytest.raises(BVSError):
+        frame_counts(["sign"], "many")
+
+
 def test_calibration_file_serves_both_readers(tmp_path):
     generate(tmp_path, videos=["ridge"], frames=1, scale=0.5, progress=False)
     calib = load_calibration(tmp_path / "calib.yml")

@@ -15,7 +15,9 @@ def register(sub) -> None:
     p.add_argument("--videos", default="all", metavar="NAMES",
                    help="comma-separated video names (folder or display names) or 'all' "
                    "(default); --list shows them")
-    p.add_argument("--frames", type=int, default=90, help="frames per video (15 fps; default 90)")
+    p.add_argument("--frames", default="90", metavar="N|thesis",
+                   help="frames per video at 15 fps (default 90), or 'thesis' for the lengths "
+                   "of the Flower-Box videos (137-884)")
     p.add_argument("--scale", type=float, default=1.0,
                    help="image scale: 1 = 1028x768 as in the thesis (fx 800; default), "
                    "0.5 = 514x384")
@@ -33,9 +35,9 @@ def run(args) -> int:
 
     if args.list:
         for name, info in SCENES.items():
-            print(f"{name:18s} {info.display:18s} {info.description}")
+            print(f"{name:18s} {info.display:18s} {info.thesis_frames:4d}  {info.description}")
         return 0
     names = generate(args.outdir, videos=args.videos, frames=args.frames, scale=args.scale,
                      seed=args.seed, raw=args.raw, progress=not args.no_progress)
-    print(f"wrote {len(names)} video(s) x {args.frames} frames to {args.outdir}")
+    print(f"wrote {len(names)} video(s) ({args.frames} frames each) to {args.outdir}")
     return 0

@@ -485,6 +485,7 @@ class SceneInfo:
     display: str
     description: str
     builder: Callable
+    thesis_frames: int = 0  # length of the Flower-Box video (thesis figure 4.4)
 
 
 _TABLE = [
@@ -528,8 +529,17 @@ _TABLE = [
      street),
 ]
 
+#: frames of each Flower-Box video (thesis figure 4.4; 7789 in total)
+THESIS_FRAMES = {
+    "alley": 333, "alley_leveled": 452, "bicycle": 315, "car": 194, "corridor": 516,
+    "fence": 257, "flower_box": 417, "hedge": 490, "ladder": 186, "narrow": 482, "pan": 246,
+    "passage": 490, "railing": 266, "ramp": 233, "ridge": 193, "sidewalk": 884,
+    "sidewalk_2": 578, "sidewalk_leveled": 630, "sign": 137, "street": 490,
+}
+
 #: folder name -> :class:`SceneInfo`, in the order of thesis figure 4.4
-SCENES: dict[str, SceneInfo] = {n: SceneInfo(n, d, s, b) for n, d, s, b in _TABLE}
+SCENES: dict[str, SceneInfo] = {n: SceneInfo(n, d, s, b, THESIS_FRAMES[n])
+                                for n, d, s, b in _TABLE}
 
 
 def resolve_name(name: str) -> str:

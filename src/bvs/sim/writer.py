@@ -90,6 +90,19 @@ def _write_all(files) -> None:
         _imwrite(path, img)
 
 
+def frame_counts(names: list[str], frames: int | str) -> dict[str, int]:
+    """Frames to render per video: ``frames`` for each, or the thesis lengths (``"thesis"``)."""
+    if isinstance(frames, str) and frames.strip().lower() == "thesis":
+        return {n: SCENES[n].thesis_frames for n in names}
+    try:
+        n = int(frames)
+    except (TypeError, ValueError):
+        raise BVSError(f"--frames must be a number or 'thesis', got '{frames}'") from None
+    if n < 1:
+        raise BVSError(f"--frames must be at least 1, got {n}")
+    return {name: n for name in names}
+
+
 def parse_videos(videos) -> list[str]:
     """Folder names from ``None``/``"all"``, a comma-separated string or a list of names."""
     if videos is None or videos == "all" or videos == ["all"]:
@@ -110,7 +123,7 @@ def parse_videos(videos) -> list[str]:
     return out
 
 
-def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: float = 1.0,
+def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, scale: float = 1.0,
              seed: int = 0, raw: bool = False, *, label_start: int = 30, label_step: int = 5,
              progress: bool = True) -> list[str]:
     """Render synthetic walks into ``outdir`` in the thesis dataset layout.
@@ -121,8 +134,9 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: fl
         Dataset directory (created).
     videos : None, "all", str or list of str
         Folder or display names (comma-separated in a string); ``None``/``"all"`` = all 20.
-    frames : int
-        Frames per video (15 frames/s).
+    frames : int or "thesis"
+        Frames per video (15 frames/s); ``"thesis"`` gives each video the length of its
+        Flower-Box original (figure 4.4: 137 to 884 frames, 7789 in all).
     scale : float
         1 → 1028x768 (``fx = 800``), 0.5 → 514x384.
     seed : int
@@ -139,11 +153,10 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: fl
     list of str
         The video folder names written.
     """
-    if frames < 1:
-        raise BVSError(f"--frames must be at least 1, got {frames}")
     if not 0.05 <= scale <= 4:
         raise BVSError(f"--scale must be in [0.05, 4], got {scale}")
     names = parse_videos(videos)
+    counts = frame_counts(names, frames)
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     rig = _rig(float(scale), bool(raw))
@@ -152,7 +165,7 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: fl
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(names) * frames, unit="frame", desc="bvs sim")
+        bar = tqdm(total=sum(counts.values()), unit="frame", desc="bvs sim")
     # PNG encoding (cv2 releases the GIL) of frame k overlaps the rendering of frame k+1
     pool = ThreadPoolExecutor(max_workers=1)
     pending = None
@@ -163,7 +176,7 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int = 90, scale: fl
             gtd = out / "meta" / "gt_disparity" / name
             for d in (img, sec, gtd):
                 d.mkdir(parents=True, exist_ok=True)
-            for k in range(frames):
+            for k in range(counts[name]):
                 f = render_frame(name, k, scale=scale, seed=seed, raw=raw)
                 files = [(img / f"frame_{k:05d}.png", f.left),
                          (img / f"frame_{k:05d}R.png", f.right),
