@@ -122,7 +122,9 @@ def test_unknown_video_is_a_user_error(tmp_path, capsys):
 
 
 def test_cli_list(capsys):
-    assert main(["sim", "unused", "--list"]) == 0
+    assert main(["sim", "--no-progress"]) == 2
+    capsys.readouterr()
+    assert main(["sim", "--list"]) == 0
     out = capsys.readouterr().out
     assert out.count("\n") == 20 and "sidewalk_leveled" in out and "Flower-box" in out
 

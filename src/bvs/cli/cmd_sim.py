@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import BVSError
+
 
 def register(sub) -> None:
     p = sub.add_parser(
         "sim", help="render synthetic stereo walks (thesis dataset layout, exact ground truth)",
         description="Render procedural stereo walks into OUTDIR in the Flower-Box layout: "
-        "img/VIDEO/frame_%%05d[R].png, meta/section (every 5th frame from 30), "
+        "img/VIDEO/frame_%05d[R].png, meta/section (every 5th frame from 30), "
         "meta/gt_disparity (uint16, 256*d), videos.txt and calib.yml.")
-    p.add_argument("outdir", metavar="OUTDIR", help="dataset directory to write")
+    p.add_argument("outdir", metavar="OUTDIR", nargs="?", help="dataset directory to write")
     p.add_argument("--videos", default="all", metavar="NAMES",
                    help="comma-separated video names (folder or display names) or 'all' "
                    "(default); --list shows them")
@@ -37,6 +39,8 @@ def run(args) -> int:
         for name, info in SCENES.items():
             print(f"{name:18s} {info.display:18s} {info.thesis_frames:4d}  {info.description}")
         return 0
+    if not args.outdir:
+        raise BVSError("OUTDIR is required (the dataset directory to write)")
     names = generate(args.outdir, videos=args.videos, frames=args.frames, scale=args.scale,
                      seed=args.seed, raw=args.raw, progress=not args.no_progress)
     print(f"wrote {len(names)} video(s) ({args.frames} frames each) to {args.outdir}")

@@ -12,8 +12,9 @@ Intersections:
 * box: slab method in the box frame (yaw about the vertical);
 * vertical cylinder: the quadratic in ``x, z`` plus the top cap.
 
-Shading is Lambertian: ``albedo * (ambient + (1 - ambient) * max(0, n·L))`` with the
-normal facing the camera.
+Shading is Lambertian: ``albedo * (ambient + (1 - ambient) * max(0, n·L) * lit)`` with the
+normal facing the camera and ``lit`` the sunlit fraction from the shadow map
+(:mod:`bvs.sim.shadow`; 1 without one).
 """
 
 from __future__ import annotations
