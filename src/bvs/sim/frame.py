@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import zlib
 from dataclasses import dataclass
 from functools import lru_cache
@@ -170,8 +169,3 @@ def render_frame(video: str, frame: int, *, scale: float = 1.0, seed: int = 0,
         out.rect_right = expose(rR, gr, off, params, rng, vig)
     return out
 
-
-def camera_angles_deg(frame: Frame) -> tuple[float, float, float]:
-    """``(yaw, pitch, roll)`` of the frame's left camera in degrees."""
-    _, y, p, r = frame.pose
-    return math.degrees(y), math.degrees(p), math.degrees(r)
