@@ -138,3 +138,14 @@ def test_cli_in_a_fresh_process_gives_the_same_bytes_as_the_api(tmp_path):
                     "--no-progress"], check=True, capture_output=True)
     generate(tmp_path / "api", videos="bicycle", frames=31, scale=0.1, seed=9, progress=False)
     assert _digest(tmp_path / "cli") == _digest(tmp_path / "api")
+
+
+def test_rerun_with_fewer_frames_leaves_no_stale_files(tmp_path):
+    generate(tmp_path, videos="sign", frames=41, scale=0.1, progress=False)
+    (tmp_path / "img" / "sign" / "notes.txt").write_text("kept")
+    generate(tmp_path, videos="sign", frames=32, scale=0.1, progress=False)
+    assert len(list((tmp_path / "img" / "sign").glob("frame_*.png"))) == 64
+    assert [p.name for p in (tmp_path / "meta" / "section" / "sign").iterdir()] == [
+        "frame_00030.png"]
+    assert len(list((tmp_path / "meta" / "gt_disparity" / "sign").iterdir())) == 32
+    assert (tmp_path / "img" / "sign" / "notes.txt").read_text() == "kept"

@@ -148,6 +148,9 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
     progress : bool
         Show a tqdm progress bar.
 
+    Existing ``frame_*.png`` files in the folders of the videos written are removed first,
+    so a shorter re-run leaves no stale frames behind.
+
     Returns
     -------
     list of str
@@ -176,6 +179,8 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
             gtd = out / "meta" / "gt_disparity" / name
             for d in (img, sec, gtd):
                 d.mkdir(parents=True, exist_ok=True)
+                for stale in d.glob("frame_[0-9][0-9][0-9][0-9][0-9]*.png"):
+                    stale.unlink()  # frames of an earlier, longer run would mix in
             for k in range(counts[name]):
                 f = render_frame(name, k, scale=scale, seed=seed, raw=raw)
                 files = [(img / f"frame_{k:05d}.png", f.left),
