@@ -27,13 +27,14 @@ MAX_SLOPE = 0.7
 
 
 @nb.njit(nogil=True, cache=True)
-def rasterize(verts, triangles, width, height):
+def _rasterize(verts, triangles, out):
     """Index of the triangle that covers each pixel (-1: none; later triangles win).
 
     Column u of a triangle covers the rows floor(lo) <= v < floor(hi) between its edges,
     for ceil(u_min) <= u < ceil(u_max) (the pixel rule measured on the oracle's hulls).
     """
-    out = np.full((height, width), -1, np.int32)
+    height, width = out.shape
+    out[:] = -1
     for t in range(triangles.shape[0]):
         u0 = verts[triangles[t, 0], 0]
         v0 = verts[triangles[t, 0], 1]
@@ -65,16 +66,25 @@ def rasterize(verts, triangles, width, height):
             vb = min(height - 1, int(math.floor(hi + 1e-9)) - 1)
             for v in range(va, vb + 1):
                 out[v, u] = t
+
+
+def rasterize(verts, triangles, width: int, height: int, out=None) -> np.ndarray:
+    """Index of the triangle that covers each pixel (-1: none; later triangles win).
+
+    Column u of a triangle covers the rows floor(lo) <= v < floor(hi) between its edges,
+    for ceil(u_min) <= u < ceil(u_max) (the pixel rule measured on the oracle's hulls).
+    """
+    if out is None:
+        out = np.empty((height, width), np.int32)
+    _rasterize(np.ascontiguousarray(verts, np.float64), np.ascontiguousarray(triangles), out)
     return out
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, dmax, radius,
-           prior, match_texture, sub):
+           prior, match_texture, sub, out):
     h, w, _ = src.shape
-    oh = h // sub
-    ow = w // sub
-    out = np.full((oh, ow), -10.0, np.float32)
+    oh, ow = out.shape
     steep = np.empty(planes.shape[0], np.bool_)
     for t in range(planes.shape[0]):
         steep[t] = abs(planes[t, 0]) >= MAX_SLOPE
@@ -82,6 +92,7 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
         v = ov * sub
         row = v * w
         for ou in range(ow):
+            out[ov, ou] = -10.0
             u = ou * sub
             t = tri[v, u]
             if t < 0:
@@ -117,7 +128,6 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
                     bd = d
             if bd >= 0:
                 out[ov, ou] = bd
-    return out
 
 
 def prior_table(params, radius: int) -> np.ndarray:
@@ -132,7 +142,7 @@ def prior_table(params, radius: int) -> np.ndarray:
 
 
 def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, cand, counts, gw, params,
-                right: bool = False) -> np.ndarray:
+                right: bool = False, out=None) -> np.ndarray:
     """Dense disparity map of one image (left, or right with ``right=True``).
 
     ``tri_map`` gives each pixel's triangle, ``plane_abc`` each triangle's plane in this
@@ -141,6 +151,10 @@ def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, cand, counts, g
     """
     radius = max(math.ceil(params.sigma * params.sradius), 2)
     sub = 2 if params.subsampling else 1
-    return _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float64),
-                  cand, counts, gw, params.grid_size, 1 if right else -1, params.disp_min,
-                  params.disp_max, radius, prior_table(params, radius), params.match_texture, sub)
+    h, w = tex_src.shape
+    if out is None:
+        out = np.empty((h // sub, w // sub), np.float32)
+    _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float64),
+           cand, counts, gw, params.grid_size, 1 if right else -1, params.disp_min,
+           params.disp_max, radius, prior_table(params, radius), params.match_texture, sub, out)
+    return out

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ._workspace import buffer
+
 #: Sample offsets (du, dv) of the 12 horizontal-gradient bytes, then the 4 vertical ones.
 DU_OFFSETS = ((0, -2), (-2, -1), (0, -1), (2, -1), (-1, 0), (0, 0), (0, 0), (1, 0),
               (-2, 1), (0, 1), (2, 1), (0, 2))
@@ -14,16 +16,23 @@ BORDER = 3
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _sobel8(img):
+def _sobel8(img, du, dv):
     """3x3 Sobel responses mapped to 8 bits: clamp((r >> 2) + 128, 0, 255).
 
     The kernels are [[1, 0, -1], [2, 0, -2], [1, 0, -1]] (du) and its transpose (dv),
     applied as a correlation: r = left minus right column (top minus bottom row).
     """
     h, w = img.shape
-    du = np.full((h, w), 128, np.uint8)
-    dv = np.full((h, w), 128, np.uint8)
-    for v in nb.prange(1, h - 1):
+    for v in nb.prange(h):
+        if v == 0 or v == h - 1:
+            for u in range(w):
+                du[v, u] = 128
+                dv[v, u] = 128
+            continue
+        du[v, 0] = 128
+        dv[v, 0] = 128
+        du[v, w - 1] = 128
+        dv[v, w - 1] = 128
         for u in range(1, w - 1):
             a = np.int32(img[v - 1, u - 1])
             b = np.int32(img[v - 1, u])
@@ -39,14 +48,11 @@ def _sobel8(img):
             ry = (ry >> 2) + 128
             du[v, u] = min(255, max(0, rx))
             dv[v, u] = min(255, max(0, ry))
-    return du, dv
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _assemble(du, dv):
+def _assemble(du, dv, desc, tex):
     h, w = du.shape
-    desc = np.empty((h, w, 16), np.uint8)  # np.zeros is slow in numba: zero the border only
-    tex = np.empty((h, w), np.int32)
     for v in nb.prange(h):
         inner = BORDER <= v < h - BORDER
         for u in range(w):
@@ -94,14 +100,23 @@ def _assemble(du, dv):
                          + abs(np.int32(b11) - 128) + abs(np.int32(b12) - 128)
                          + abs(np.int32(b13) - 128) + abs(np.int32(b14) - 128)
                          + abs(np.int32(b15) - 128))
-    return desc, tex
 
 
-def descriptor_and_texture(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`descriptor` and :func:`texture` of a grey image in one pass."""
+def descriptor_and_texture(img: np.ndarray, out=None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`descriptor` and :func:`texture` of a grey image in one pass.
+
+    ``out`` may give the (H, W, 16) uint8 and (H, W) int32 arrays to fill.
+    """
     img = np.ascontiguousarray(img, dtype=np.uint8)
-    du, dv = _sobel8(img)
-    return _assemble(du, dv)
+    h, w = img.shape
+    if out is None:
+        desc, tex = np.empty((h, w, 16), np.uint8), np.empty((h, w), np.int32)
+    else:
+        desc, tex = out
+    du, dv = buffer("sobel_du", (h, w), np.uint8), buffer("sobel_dv", (h, w), np.uint8)
+    _sobel8(img, du, dv)
+    _assemble(du, dv, desc, tex)
+    return desc, tex
 
 
 def descriptor(img: np.ndarray) -> np.ndarray:

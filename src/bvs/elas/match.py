@@ -8,6 +8,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from . import dense, grid, postprocess, support, triangulation
+from ._workspace import buffer
 from .descriptor import descriptor_and_texture
 from .params import Params
 
@@ -97,8 +98,10 @@ def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = Non
     t = _Timer(timings)
     h, w = left.shape
     with t("descriptor"):
-        desc_l, tex_l = descriptor_and_texture(left)
-        desc_r, tex_r = descriptor_and_texture(right)
+        desc_l, tex_l = descriptor_and_texture(
+            left, (buffer("desc_l", (h, w, 16), np.uint8), buffer("tex_l", (h, w), np.int32)))
+        desc_r, tex_r = descriptor_and_texture(
+            right, (buffer("desc_r", (h, w, 16), np.uint8), buffer("tex_r", (h, w), np.int32)))
     with t("support points"):
         g = support.candidate_grid(desc_l, desc_r, tex_l, tex_r, p)
         g = support.remove_inconsistent(g, p)
@@ -121,13 +124,15 @@ def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = Non
         with t("grid vector"):
             cand, counts, gw = grid.grid_vector(pts, w, h, p, right_side)
         with t("dense matching"):
-            tri_map = dense.rasterize(triangulation.uv(pts, right_side), tris, w, h)
+            tri_map = dense.rasterize(triangulation.uv(pts, right_side), tris, w, h,
+                                      buffer("tri_map", (h, w), np.int32))
+            raw = buffer(f"raw_{int(right_side)}", (h // sub, w // sub), np.float32)
             if right_side:
                 maps.append(dense.dense_match(desc_r, desc_l, tex_r, tri_map, abc, cand, counts,
-                                              gw, p, right=True))
+                                              gw, p, right=True, out=raw))
             else:
                 maps.append(dense.dense_match(desc_l, desc_r, tex_l, tri_map, abc, cand, counts,
-                                              gw, p))
+                                              gw, p, out=raw))
     d1, d2 = maps
     with t("left/right check"):
         d1, d2 = postprocess.left_right_check(d1, d2, p.lr_threshold, p.subsampling)

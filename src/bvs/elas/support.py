@@ -12,6 +12,7 @@ import numba as nb
 import numpy as np
 
 from ._simd import sad64
+from ._workspace import buffer
 
 #: the four diagonal sample offsets (du, dv) of a support-point descriptor
 DIAGONALS = ((-2, -2), (2, -2), (-2, 2), (2, 2))
@@ -19,13 +20,12 @@ _HUGE = np.int32(2**30)
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _rows64(desc, step, nv):
+def _rows64(desc, step, nv, out):
     """For each candidate row v = iv*step: the 64-byte diagonal descriptor of every u.
 
     Bytes 16k..16k+15 are the descriptor at ``DIAGONALS[k]``; 0 where that lies outside.
     """
     h, w, _ = desc.shape
-    out = np.empty((nv, w, 64), np.uint8)  # np.zeros is slow in numba
     for iv in nb.prange(nv):
         v = iv * step
         ok_row = iv >= 1 and v - 2 >= 0 and v + 2 <= h - 1
@@ -39,7 +39,6 @@ def _rows64(desc, step, nv):
                 out[iv, u, 16 + k] = desc[v - 2, u + 2, k]
                 out[iv, u, 32 + k] = desc[v + 2, u - 2, k]
                 out[iv, u, 48 + k] = desc[v + 2, u + 2, k]
-    return out
 
 
 @nb.njit(nogil=True, cache=True)
@@ -114,8 +113,10 @@ def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
     step = params.candidate_stepsize
     h, w = tex_l.shape
     nu, nv = w // step, h // step
-    l64 = _rows64(desc_l, step, nv)
-    r64 = _rows64(desc_r, step, nv)
+    l64 = buffer("support_l64", (nv, w, 64), np.uint8)
+    r64 = buffer("support_r64", (nv, w, 64), np.uint8)
+    _rows64(desc_l, step, nv, l64)
+    _rows64(desc_r, step, nv, r64)
     return _candidates(l64, r64, tex_l, tex_r, step, nu, nv, params.disp_min,
                        params.disp_max, params.support_threshold, params.support_texture,
                        params.lr_threshold)
