@@ -351,7 +351,8 @@ def narrow(rng):
 
 def pan(rng):
     sc = Scene()
-    sc.add(ground(-30, 30, -30, 30, ASPHALT))
+    # the parking area on the left, a snowy lawn and a white wall to the right: low texture
+    sc.add(ground(-30, 2.5, -30, 30, ASPHALT), ground(2.5, 30, -30, 30, SNOW))
     for ang in np.radians([-35, -10, 15, 40]):
         r = float(rng.uniform(5, 8))
         sc.add(*flower_box(r * math.sin(ang), r * math.cos(ang), w=1.5, length=1.5, h=0.5,
@@ -361,8 +362,8 @@ def pan(rng):
     for x in np.arange(-12.0, 12.0, 2.6):
         sc.add(Quad((x, 0.002, 6.0), (0.12, 0, 0), (0, 0, 5.0), Material("noise", 0.85, 0.1, 0.3)
                     , ground=True))
-    sc.add(*facade(-25, -30, 30, 10, BRICK, rng, 1), *facade(25, -30, 30, 10, PLASTER, rng, -1))
-    sc.add(wall_z(22, -30, 30, 12, PLASTER), wall_z(-30, -30, 30, 12, BRICK))
+    sc.add(*facade(-25, -30, 30, 10, BRICK, rng, 1), wall_x(14, -30, 30, 6, WHITE_WALL))
+    sc.add(wall_z(22, -30, 14, 12, PLASTER), wall_z(-30, -30, 30, 12, BRICK))
     return sc, Walk(pan=True, pitch_deg=float(rng.uniform(15, 20)), pan_amplitude_deg=40.0)
 
 
@@ -509,7 +510,8 @@ _TABLE = [
      ladder),
     ("narrow", "Narrow", "A narrow sidewalk between parked cars and bicycles as well as lamp "
      "posts.", narrow),
-    ("pan", "Pan", "Horizontal pan of a parking area with flower-boxes and parked cars.", pan),
+    ("pan", "Pan", "Horizontal pan of a parking area with flower-boxes and parked cars, a snowy "
+     "lawn and a white wall (low texture).", pan),
     ("passage", "Passage", "Passageway containing some flower-boxes, a few parked bicycles, a "
      "low step and a door.", passage),
     ("railing", "Railing", "A railing blocking the path and a post along the sidewalk.",
