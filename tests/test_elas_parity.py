@@ -30,8 +30,6 @@ KNOWN_MISSES = {
     ("urban2", "robotics_pol1", "D1"): "valid/invalid 98.8 %, density -0.4 pp",
     ("urban2", "robotics_pol0", "D1"): "valid/invalid 98.8 %, density -0.4 pp",
     ("urban2", "robotics_pol0", "D2"): "valid/invalid 98.6 %, density -0.5 pp",
-    ("aloe", "middlebury_pol0", "D1"): "within 3 px 99.45 % (border rows/columns)",
-    ("aloe", "middlebury_pol0", "D2"): "agreement 98.98 %, within 3 px 99.41 %",
     ("urban1", "middlebury_pol0", "D1"): "agreement 95.9 % (image-border extrapolation)",
     ("urban1", "middlebury_pol0", "D2"): "agreement 96.3 % (image-border extrapolation)",
     ("urban2", "middlebury_pol0", "D1"): "agreement 95.8 % (image-border extrapolation)",

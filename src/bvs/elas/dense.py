@@ -81,8 +81,8 @@ def rasterize(verts, triangles, width: int, height: int, out=None) -> np.ndarray
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, dmax, radius,
-           prior, match_texture, sub, out):
+def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dmin, dmax,
+           radius, prior, match_texture, sub, out):
     h, w, _ = src.shape
     oh, ow = out.shape
     steep = np.empty(planes.shape[0], np.bool_)
@@ -102,8 +102,14 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, grid_size, sign, dmin, 
             ia = (row + u) * 16
             best = np.int64(1) << 40
             bd = -1
-            cell = (v // grid_size) * gw + u // grid_size
-            for k in range(counts[cell]):
+            gu = u // grid_size
+            gv = v // grid_size
+            ncand = 0
+            cell = 0
+            if gu < gw and gv < gh:
+                cell = gv * gw + gu
+                ncand = counts[cell]
+            for k in range(ncand):
                 d = cand[cell, k]
                 ut = u + sign * d
                 if ut < 0 or ut >= w:
@@ -141,7 +147,7 @@ def prior_table(params, radius: int) -> np.ndarray:
     return np.round(p / params.beta * 64).astype(np.int64)
 
 
-def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, cand, counts, gw, params,
+def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, grid_vector, params,
                 right: bool = False, out=None) -> np.ndarray:
     """Dense disparity map of one image (left, or right with ``right=True``).
 
@@ -154,7 +160,8 @@ def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, cand, counts, g
     h, w = tex_src.shape
     if out is None:
         out = np.empty((h // sub, w // sub), np.float32)
+    cand, counts, gw, gh = grid_vector
     _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float64),
-           cand, counts, gw, params.grid_size, 1 if right else -1, params.disp_min,
+           cand, counts, gw, gh, params.grid_size, 1 if right else -1, params.disp_min,
            params.disp_max, radius, prior_table(params, radius), params.match_texture, sub, out)
     return out

@@ -8,8 +8,8 @@ import numpy as np
 
 @nb.njit(nogil=True, cache=True)
 def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
-    gw = (width + grid_size - 1) // grid_size
-    gh = (height + grid_size - 1) // grid_size
+    gw = max(1, width // grid_size)
+    gh = max(1, height // grid_size)
     nd = dmax - dmin + 1
     have = np.zeros((gh, gw, nd), np.bool_)
     for i in range(us.shape[0]):
@@ -19,6 +19,8 @@ def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
             continue
         gu = u // grid_size
         gv = v // grid_size
+        if gu >= gw or gv >= gh:
+            continue
         for d in range(ds[i] - 1, ds[i] + 2):
             if dmin <= d <= dmax:
                 have[gv, gu, d - dmin] = True
@@ -46,7 +48,7 @@ def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
                 if dil[gv, gu, k]:
                     cand[gv * gw + gu, n] = k + dmin
                     n += 1
-    return cand, counts, gw
+    return cand, counts, gw, gh
 
 
 def grid_vector(points: np.ndarray, width: int, height: int, params, right: bool = False):
@@ -59,7 +61,9 @@ def grid_vector(points: np.ndarray, width: int, height: int, params, right: bool
     -------
     cand : (cells, K) int32 array, the candidates of cell ``gv*gw + gu`` ascending
     counts : (cells,) int32 array, how many entries of each row of ``cand`` are used
-    gw : int, number of cells per row
+    gw, gh : int, number of cells per row and per column. Only whole cells exist
+        (``W // grid_size`` x ``H // grid_size``): pixels in the partial cells at the right
+        and bottom border get no grid candidates, as in the reference.
     """
     us = points[:, 0] - (points[:, 2] if right else 0)
     return _grid(np.ascontiguousarray(us, np.int64), np.ascontiguousarray(points[:, 1], np.int64),

@@ -122,17 +122,17 @@ def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = Non
         with t("planes"):
             abc = triangulation.planes(pts, tris, right_side)
         with t("grid vector"):
-            cand, counts, gw = grid.grid_vector(pts, w, h, p, right_side)
+            gvec = grid.grid_vector(pts, w, h, p, right_side)
         with t("dense matching"):
             tri_map = dense.rasterize(triangulation.uv(pts, right_side), tris, w, h,
                                       buffer("tri_map", (h, w), np.int32))
             raw = buffer(f"raw_{int(right_side)}", (h // sub, w // sub), np.float32)
             if right_side:
-                maps.append(dense.dense_match(desc_r, desc_l, tex_r, tri_map, abc, cand, counts,
-                                              gw, p, right=True, out=raw))
+                maps.append(dense.dense_match(desc_r, desc_l, tex_r, tri_map, abc, gvec, p,
+                                              right=True, out=raw))
             else:
-                maps.append(dense.dense_match(desc_l, desc_r, tex_l, tri_map, abc, cand, counts,
-                                              gw, p, out=raw))
+                maps.append(dense.dense_match(desc_l, desc_r, tex_l, tri_map, abc, gvec, p,
+                                              out=raw))
     d1, d2 = maps
     with t("left/right check"):
         d1, d2 = postprocess.left_right_check(d1, d2, p.lr_threshold, p.subsampling)
