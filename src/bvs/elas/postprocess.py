@@ -225,7 +225,7 @@ def _median_line(src, dst, n, r):
     buf = np.empty(2 * r + 1, np.float32)
     for i in range(n):
         c = src[i]
-        if c < 0:
+        if c < 0 or i < r or i >= n - r:
             dst[i] = c
             continue
         m = 0
@@ -258,9 +258,13 @@ def _median(d, r):
 def median(d: np.ndarray, taps: int = 7) -> np.ndarray:
     """Stage 14: separable median (rows, then columns) over the valid pixels of a window.
 
+    The ``taps // 2`` pixels next to each image border keep their value in the pass along
+    that direction (measured on the oracle: filtering them with a truncated window does
+    not match it).
+
     Examples
     --------
-    >>> median(np.array([[1, 1, 9, 1, 1]], np.float32)).tolist()
-    [[1.0, 1.0, 1.0, 1.0, 1.0]]
+    >>> median(np.array([[1, 1, 1, 1, 9, 1, 1, 1, 1]], np.float32)).tolist()
+    [[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]]
     """
     return _median(np.ascontiguousarray(d, np.float32), taps // 2)

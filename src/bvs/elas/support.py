@@ -211,7 +211,8 @@ def grid_to_points(grid: np.ndarray, step: int) -> np.ndarray:
 def add_corners(points: np.ndarray, width: int, height: int) -> np.ndarray:
     """Stage 5: support points at the 4 image corners and the 4 right-image corners.
 
-    Each corner copies the disparity of the nearest support point (Euclidean). The
+    Each corner copies the disparity of the nearest support point (Euclidean; of equally
+    near ones the last in row-major order, which matches the oracle). The
     right-image corner ``(u, v)`` is added in left coordinates as ``(u + d, v)``.
     """
     if len(points) == 0:
@@ -219,7 +220,7 @@ def add_corners(points: np.ndarray, width: int, height: int) -> np.ndarray:
     extra = []
     for u, v in ((0, 0), (0, height - 1), (width - 1, 0), (width - 1, height - 1)):
         dist = (points[:, 0] - u) ** 2 + (points[:, 1] - v) ** 2
-        d = int(points[np.argmin(dist), 2])
+        d = int(points[len(points) - 1 - np.argmin(dist[::-1]), 2])  # ties: the last one
         extra.append((u, v, d))
         extra.append((u + d, v, d))
     return np.concatenate([points, np.array(extra, np.int32)])
