@@ -302,3 +302,25 @@ def test_median_removes_spikes_and_keeps_invalid():
     d[0, 0] = -10
     out = postprocess.median(d)
     assert out[4, 4] == 7 and out[0, 0] == -10
+
+
+def test_concurrent_calls_from_two_threads_are_deterministic():
+    import threading
+
+    left, right = _shifted_pair(shift=5, seed=6)
+    ref = elas.match(left, right, disp_max=32)
+    results = []
+
+    def work():
+        for _ in range(3):
+            results.append(elas.match(left, right, disp_max=32))
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(results) == 6
+    for d1, d2 in results:
+        np.testing.assert_array_equal(d1, ref[0])
+        np.testing.assert_array_equal(d2, ref[1])

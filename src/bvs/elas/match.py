@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import threading
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
+import numba
 import numpy as np
 
 from . import dense, grid, postprocess, support, triangulation
@@ -48,6 +50,22 @@ class _Timer:
         yield
         if self.store is not None:
             self.store[name] = self.store.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
+
+
+_WORKQUEUE_LOCK = threading.Lock()
+
+
+def _layer_lock():
+    """A lock when numba's threading layer cannot take calls from several threads.
+
+    The fallback ``workqueue`` layer aborts on concurrent parallel kernels; ``omp`` and
+    ``tbb`` (the usual ones) run them concurrently, so no lock is taken there.
+    """
+    try:
+        layer = numba.threading_layer()
+    except ValueError:  # no parallel kernel has run yet in this process
+        return _WORKQUEUE_LOCK
+    return _WORKQUEUE_LOCK if layer == "workqueue" else nullcontext()
 
 
 def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = None,
@@ -95,7 +113,11 @@ def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = Non
     """
     _check(left, right)
     p = resolve_params(params, **overrides)
-    t = _Timer(timings)
+    with _layer_lock():
+        return _match(left, right, p, _Timer(timings))
+
+
+def _match(left, right, p, t):
     h, w = left.shape
     with t("descriptor"):
         desc_l, tex_l = descriptor_and_texture(
