@@ -33,6 +33,11 @@ from bvs.errors import BVSError
 PRESETS = ("thesis", "robotics", "middlebury")
 
 
+def _elas(kind, doc: str) -> bvs.Option:
+    """An ELAS parameter option; unset (None) means the preset's value."""
+    return bvs.Option(kind, None, f"{doc} (unset: the preset's value)")
+
+
 def to_gray8(img: np.ndarray, what: str) -> np.ndarray:
     """A 2-D uint8 view of a grey, BGR or BGRA image."""
     if img.ndim == 3 and img.shape[2] == 1:
@@ -68,29 +73,29 @@ class StereoELAS(bvs.Module):
                                     "(output -10)")
 
     # the 23 ELAS parameters; None = the preset's value
-    disp_min = bvs.Option(int, None, "smallest disparity searched")
-    disp_max = bvs.Option(int, None, "largest disparity searched")
-    support_threshold = bvs.Option(float, None, "uniqueness ratio of support matches")
-    support_texture = bvs.Option(int, None, "minimum texture of a support point candidate")
-    candidate_stepsize = bvs.Option(int, None, "grid step of support candidates (px)")
-    incon_window_size = bvs.Option(int, None, "consistency-filter window (grid cells)")
-    incon_threshold = bvs.Option(int, None, "disparity difference counted as consistent")
-    incon_min_support = bvs.Option(int, None, "consistent neighbours needed")
-    add_corners = bvs.Option(bool, None, "add support points at the image corners")
-    grid_size = bvs.Option(int, None, "cell size of the disparity candidate grid (px)")
-    beta = bvs.Option(float, None, "image likelihood weight")
-    gamma = bvs.Option(float, None, "prior constant")
-    sigma = bvs.Option(float, None, "prior standard deviation (px)")
-    sradius = bvs.Option(float, None, "prior search radius (sigmas)")
-    match_texture = bvs.Option(int, None, "minimum texture for dense matching (0 = off)")
-    lr_threshold = bvs.Option(int, None, "left/right consistency tolerance (px)")
-    speckle_sim_threshold = bvs.Option(float, None, "disparity similarity within a speckle")
-    speckle_size = bvs.Option(int, None, "segments smaller than this (px) are removed")
-    ipol_gap_width = bvs.Option(int, None, "largest gap filled by interpolation (px)")
-    filter_median = bvs.Option(bool, None, "final median filter")
-    filter_adaptive_mean = bvs.Option(bool, None, "final adaptive mean filter")
-    postprocess_only_left = bvs.Option(bool, None, "skip post-processing of the right map")
-    subsampling = bvs.Option(bool, None, "match every second pixel and row (half size)")
+    disp_min = _elas(int, "smallest disparity searched")
+    disp_max = _elas(int, "largest disparity searched")
+    support_threshold = _elas(float, "uniqueness ratio of support matches")
+    support_texture = _elas(int, "minimum texture of a support point candidate")
+    candidate_stepsize = _elas(int, "grid step of support candidates (px)")
+    incon_window_size = _elas(int, "consistency-filter window (grid cells)")
+    incon_threshold = _elas(int, "disparity difference counted as consistent")
+    incon_min_support = _elas(int, "consistent neighbours needed")
+    add_corners = _elas(bool, "add support points at the image corners")
+    grid_size = _elas(int, "cell size of the disparity candidate grid (px)")
+    beta = _elas(float, "image likelihood weight")
+    gamma = _elas(float, "prior constant")
+    sigma = _elas(float, "prior standard deviation (px)")
+    sradius = _elas(float, "prior search radius (sigmas)")
+    match_texture = _elas(int, "minimum texture for dense matching (0 = off)")
+    lr_threshold = _elas(int, "left/right consistency tolerance (px)")
+    speckle_sim_threshold = _elas(float, "disparity similarity within a speckle")
+    speckle_size = _elas(int, "segments smaller than this (px) are removed")
+    ipol_gap_width = _elas(int, "largest gap filled by interpolation (px)")
+    filter_median = _elas(bool, "final median filter")
+    filter_adaptive_mean = _elas(bool, "final adaptive mean filter")
+    postprocess_only_left = _elas(bool, "skip post-processing of the right map")
+    subsampling = _elas(bool, "match every second pixel and row (half size)")
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
