@@ -203,9 +203,10 @@ def test_remove_redundant_drops_points_between_similar_ones():
 def test_add_corners_copies_nearest_disparity():
     pts = np.array([[10, 10, 5], [90, 10, 7], [10, 50, 9], [90, 50, 11]], np.int32)
     out = support.add_corners(pts, 100, 60)
-    assert len(out) == 12
+    assert len(out) == 10
     corner = {(int(u), int(v)): int(d) for u, v, d in out[4:]}
-    assert corner[(0, 0)] == 5 and corner[(5, 0)] == 5
+    assert corner[(0, 0)] == 5 and corner[(0, 59)] == 9
+    assert corner[(99, 0)] == 7 and corner[(106, 0)] == 7      # right image's corner
     assert corner[(99, 59)] == 11 and corner[(110, 59)] == 11
 
 

@@ -209,11 +209,20 @@ def grid_to_points(grid: np.ndarray, step: int) -> np.ndarray:
 
 
 def add_corners(points: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Stage 5: support points at the 4 image corners and the 4 right-image corners.
+    """Stage 5: support points at the 4 image corners, plus 2 for the right image.
 
-    Each corner copies the disparity of the nearest support point (Euclidean; of equally
-    near ones the last in row-major order, which matches the oracle). The
-    right-image corner ``(u, v)`` is added in left coordinates as ``(u + d, v)``.
+    Each corner copies the disparity d of the nearest support point (Euclidean; of equally
+    near ones the last in row-major order). The right image's right corners
+    ``(W - 1, v)`` are added in left coordinates as ``(W - 1 + d, v)``; its left corners
+    are already covered by the left image's (they lie at ``-d``, outside it). This set
+    of 6 was chosen on the oracle: adding ``(d, v)`` for the left corners too, as
+    reference/elas.md could be read, lowers the MIDDLEBURY agreement on every pair.
+
+    Examples
+    --------
+    >>> pts = np.array([[10, 10, 5], [90, 50, 11]], np.int32)
+    >>> add_corners(pts, 100, 60)[2:].tolist()
+    [[0, 0, 5], [0, 59, 5], [99, 0, 11], [110, 0, 11], [99, 59, 11], [110, 59, 11]]
     """
     if len(points) == 0:
         return points
@@ -222,5 +231,6 @@ def add_corners(points: np.ndarray, width: int, height: int) -> np.ndarray:
         dist = (points[:, 0] - u) ** 2 + (points[:, 1] - v) ** 2
         d = int(points[len(points) - 1 - np.argmin(dist[::-1]), 2])  # ties: the last one
         extra.append((u, v, d))
-        extra.append((u + d, v, d))
+        if u > 0:
+            extra.append((u + d, v, d))
     return np.concatenate([points, np.array(extra, np.int32)])
