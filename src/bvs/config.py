@@ -54,23 +54,8 @@ class Entry:
 # lexical helpers
 
 
-def _strip_comment(text: str, where: str) -> str:
-    """Cut at the first ``#`` outside quotes; reject an unterminated quote."""
-    quote = ""
-    for i, ch in enumerate(text):
-        if quote:
-            if ch == quote:
-                quote = ""
-        elif ch in "\"'":
-            quote = ch
-        elif ch == "#":
-            return text[:i]
-    if quote:
-        raise ConfigError(f"{where}: unterminated {quote} quote in {text.strip()!r}")
-    return text
-
-
-def _find_unquoted(text: str, char: str) -> int:
+def _scan_unquoted(text: str, char: str) -> tuple[int, str]:
+    """Index of the first ``char`` outside quotes (-1 if none) and the quote left open."""
     quote = ""
     for i, ch in enumerate(text):
         if quote:
@@ -79,8 +64,20 @@ def _find_unquoted(text: str, char: str) -> int:
         elif ch in "\"'":
             quote = ch
         elif ch == char:
-            return i
-    return -1
+            return i, ""
+    return -1, quote
+
+
+def _strip_comment(text: str, where: str) -> str:
+    """Cut at the first ``#`` outside quotes; reject an unterminated quote."""
+    i, open_quote = _scan_unquoted(text, "#")
+    if open_quote:
+        raise ConfigError(f"{where}: unterminated {open_quote} quote in {text.strip()!r}")
+    return text if i < 0 else text[:i]
+
+
+def _find_unquoted(text: str, char: str) -> int:
+    return _scan_unquoted(text, char)[0]
 
 
 def parse_value(text: str, where: str = "<value>") -> Value:
