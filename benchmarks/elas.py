@@ -200,7 +200,7 @@ NOTES = """Notes:
 - Parity: every ROBOTICS map of aloe, cones and urban1 and the MIDDLEBURY maps of aloe
   and cones pass all limits. Misses: urban2 ROBOTICS (valid/invalid 98.6-98.8 %,
   density -0.4 pp: low-texture support points near the left border and in the sky that
-  the reference keeps) and urban1/urban2 MIDDLEBURY (agreement 95.5-97.4 %; image-border
+  the reference keeps) and urban1/urban2 MIDDLEBURY (agreement 96.1-97.1 %; image-border
   and corner-triangle behaviour; ~99.3 % in the interior). These are xfail in
   tests/test_elas_parity.py. Motorcycle bad-2.0: 0.186 ROBOTICS (ref 0.186), 0.094
   MIDDLEBURY (ref 0.095)."""

@@ -30,10 +30,10 @@ KNOWN_MISSES = {
     ("urban2", "robotics_pol1", "D1"): "valid/invalid 98.8 %, density -0.4 pp",
     ("urban2", "robotics_pol0", "D1"): "valid/invalid 98.8 %, density -0.4 pp",
     ("urban2", "robotics_pol0", "D2"): "valid/invalid 98.6 %, density -0.5 pp",
-    ("urban1", "middlebury_pol0", "D1"): "agreement 96.7 % (corner triangles, borders)",
-    ("urban1", "middlebury_pol0", "D2"): "agreement 97.4 % (corner triangles, borders)",
-    ("urban2", "middlebury_pol0", "D1"): "agreement 95.8 % (corner triangles, borders)",
-    ("urban2", "middlebury_pol0", "D2"): "agreement 95.5 % (corner triangles, borders)",
+    ("urban1", "middlebury_pol0", "D1"): "agreement 96.8 % (corner triangles, borders)",
+    ("urban1", "middlebury_pol0", "D2"): "agreement 97.1 % (corner triangles, borders)",
+    ("urban2", "middlebury_pol0", "D1"): "agreement 96.4 % (corner triangles, borders)",
+    ("urban2", "middlebury_pol0", "D2"): "agreement 96.1 % (corner triangles, borders)",
 }
 
 _cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
