@@ -27,6 +27,9 @@ def register(sub) -> None:
     p.add_argument("--raw", action="store_true",
                    help="render unrectified views with lens distortion and a slightly rotated "
                    "right camera; calib.yml holds the true calibration")
+    p.add_argument("--supersample", type=int, default=2, metavar="N",
+                   help="anti-aliasing: N x N rays per pixel, averaged (default 2; 1 = off); "
+                   "ground truth comes from the pixel-centre ray")
     p.add_argument("--list", action="store_true", help="list the videos and exit")
     p.add_argument("--no-progress", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=run)
@@ -42,6 +45,7 @@ def run(args) -> int:
     if not args.outdir:
         raise BVSError("OUTDIR is required (the dataset directory to write)")
     names = generate(args.outdir, videos=args.videos, frames=args.frames, scale=args.scale,
-                     seed=args.seed, raw=args.raw, progress=not args.no_progress)
+                     seed=args.seed, raw=args.raw, supersample=args.supersample,
+                     progress=not args.no_progress)
     print(f"wrote {len(names)} video(s) ({args.frames} frames each) to {args.outdir}")
     return 0

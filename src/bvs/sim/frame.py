@@ -11,7 +11,7 @@ import numpy as np
 from .camera import FPS, Rig, camera_rotation, make_rig, undistorted_rays
 from .labels import accessible_section
 from .photometric import Photometric, expose, vignette
-from .render import pinhole_rays, render_view
+from .render import pinhole_rays, ray_derivatives, render_view
 from .scenes import build_scene, resolve_name
 from .shadow import build_shadow_map
 
@@ -86,9 +86,20 @@ def _rays(rig: Rig, key: str) -> np.ndarray:
     return rig.rays[key]
 
 
+def _ray_derivs(rig: Rig, key: str):
+    dkey = key + "/d"
+    if dkey not in rig.rays:
+        rig.rays[dkey] = ray_derivatives(_rays(rig, key))
+    return rig.rays[dkey]
+
+
+#: Default rays per pixel along each axis (``supersample = 2``: 4 rays, a rotated grid).
+SUPERSAMPLE = 2
+
+
 def render_frame(video: str, frame: int, *, scale: float = 1.0, seed: int = 0,
                  raw: bool = False, photometric: bool | Photometric = True,
-                 rectified: bool = False) -> Frame:
+                 rectified: bool = False, supersample: int = SUPERSAMPLE) -> Frame:
     """Render frame ``frame`` (at ``frame / 15`` s) of the named synthetic video.
 
     Parameters
@@ -109,6 +120,12 @@ def render_frame(video: str, frame: int, *, scale: float = 1.0, seed: int = 0,
         renders an ideal camera (``round(255 · 0.95 · L)``).
     rectified : bool
         With ``raw``, also render the views of the rectified cameras directly.
+    supersample : int
+        Anti-aliasing: each pixel's brightness is the mean of ``supersample²`` rays on a
+        rotated grid inside the pixel (:func:`bvs.sim.render.sample_offsets`), so thin
+        joints and distant texture are box-filtered alike in both views; 1 casts one ray
+        through the pixel centre. Ground-truth disparity, walkable mask and label always
+        come from the pixel-centre ray.
 
     Returns
     -------
@@ -136,9 +153,14 @@ def render_frame(video: str, frame: int, *, scale: float = 1.0, seed: int = 0,
     common = dict(sun=scene.sun, ambient=scene.ambient, sky=scene.sky, shadow=shadow)
     fB = rig.fx * rig.baseline
 
+    ss = int(supersample)
+    if ss < 1:
+        raise ValueError(f"supersample must be at least 1, got {supersample}")
+
     def view(key, rot, origin, K, distorted=False):
         return render_view(prims, mats, corners, _rays(rig, key), rot, origin, K,
-                           distorted=distorted, **common)
+                           distorted=distorted, supersample=ss,
+                           ray_derivs=_ray_derivs(rig, key) if ss > 1 else None, **common)
 
     c2 = pos + Rwc @ rig.right_center()
     if raw:

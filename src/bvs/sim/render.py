@@ -1,4 +1,4 @@
-"""Ray casting of a packed scene (numba, one ray per pixel, analytic intersections).
+"""Ray casting of a packed scene (numba, analytic intersections, optional supersampling).
 
 For a camera with centre ``o`` and camera-to-world rotation ``R``, the ray of pixel
 ``(i, j)`` is ``o + t * R @ r[i, j]`` where ``r`` is the pixel's direction in camera
@@ -11,6 +11,11 @@ Intersections:
 * quad ``p0 + a*u + b*v``: ``t = (p0 - o)·n / (d·n)``, hit when ``a, b`` in [0, 1];
 * box: slab method in the box frame (yaw about the vertical);
 * vertical cylinder: the quadratic in ``x, z`` plus the top cap.
+
+Anti-aliasing: with ``supersample = n`` a pixel's brightness is the mean of ``n x n``
+rays on a rotated grid inside the pixel (:func:`sample_offsets`), a box filter over the
+pixel like a sensor's; the texture low-pass (:mod:`bvs.sim.textures`) then works at the
+sample spacing ``1/n`` px. Depth and walk flag always come from the pixel-centre ray.
 
 Shading is Lambertian: ``albedo * (ambient + (1 - ambient) * max(0, n·L) * lit)`` with the
 normal facing the camera and ``lit`` the sunlit fraction from the shadow map
@@ -58,13 +63,13 @@ def lit_fraction(smap, sp, x, y, z, lam):
 
 
 @njit(cache=True, nogil=True)
-def _hit_quad(p, ox, oy, oz, dx, dy, dz):
+def _hit_quad(p, ox, oy, oz, dx, dy, dz, tmax=INF):
     nx, ny, nz = p[12], p[13], p[14]
     den = dx * nx + dy * ny + dz * nz
     if abs(den) < 1e-12:
         return INF, 0
     t = ((p[3] - ox) * nx + (p[4] - oy) * ny + (p[5] - oz) * nz) / den
-    if t <= 1e-6:
+    if t <= 1e-6 or t >= tmax:  # behind, or no nearer than the best hit so far
         return INF, 0
     wx = ox + t * dx - p[3]
     wy = oy + t * dy - p[4]
@@ -85,7 +90,7 @@ def _to_box(p, x, y, z):
 
 
 @njit(cache=True, nogil=True)
-def _hit_box(p, ox, oy, oz, dx, dy, dz):
+def _hit_box(p, ox, oy, oz, dx, dy, dz, tmax=INF):
     qx, qy, qz = _to_box(p, ox - p[3], oy - p[4], oz - p[5])
     lx, ly, lz = _to_box(p, dx, dy, dz)
     tn = -INF
@@ -110,7 +115,7 @@ def _hit_box(p, ox, oy, oz, dx, dy, dz):
             face = f
         if t2 < tf:
             tf = t2
-        if tn > tf:
+        if tn > tf or tn >= tmax:
             return INF, 0
     if tn <= 1e-6:  # behind, or the camera is inside the box
         return INF, 0
@@ -118,7 +123,7 @@ def _hit_box(p, ox, oy, oz, dx, dy, dz):
 
 
 @njit(cache=True, nogil=True)
-def _hit_cyl(p, ox, oy, oz, dx, dy, dz):
+def _hit_cyl(p, ox, oy, oz, dx, dy, dz, tmax=INF):
     r = p[6]
     y0 = p[4]
     y1 = y0 + p[7]
@@ -224,62 +229,147 @@ def bin_tiles(ranges, h, w, tile):
     return offsets, indices
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def trace(rays, rot, origin, prims, mats, offsets, indices, tile, sun, ambient, sky, inv_f,
-          smap, sparams, albedo_out, depth_out, walk_out):
-    """Cast one ray per pixel; fill brightness (0..1), depth ``t`` (0 = sky) and walk flag.
+@njit(cache=True, nogil=True)
+def _cast(prims, offsets, indices, tl, ox, oy, oz, dx, dy, dz):
+    """Nearest hit ``(t, primitive, face)`` of one ray among tile ``tl``'s primitives."""
+    best = INF
+    bk = -1
+    bf = 0
+    for q in range(offsets[tl], offsets[tl + 1]):
+        k = indices[q]
+        p = prims[k]
+        typ = int(p[0])
+        if typ == QUAD:
+            t, f = _hit_quad(p, ox, oy, oz, dx, dy, dz, best)
+        elif typ == BOX:
+            t, f = _hit_box(p, ox, oy, oz, dx, dy, dz, best)
+        else:
+            t, f = _hit_cyl(p, ox, oy, oz, dx, dy, dz)
+        if t < best:
+            best = t
+            bk = k
+            bf = f
+    return best, bk, bf
 
-    Only the primitives binned to a pixel's tile (:func:`bin_tiles`) are intersected.
+
+@njit(cache=True, nogil=True)
+def _shade(prims, mats, best, bk, bf, ox, oy, oz, dx, dy, dz, sun, ambient, sky, inv_f,
+           smap, sparams):
+    """Brightness (0..1) and walk flag of a ray's hit (sky when ``bk < 0``)."""
+    dn = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if bk < 0:
+        el = dy / dn
+        return sky * (0.8 + 0.2 * min(max(el * 3.0, 0.0), 1.0)), 0
+    p = prims[bk]
+    hx, hy, hz = ox + best * dx, oy + best * dy, oz + best * dz
+    nx, ny, nz, s, t, walk = _surface(p, bf, hx, hy, hz)
+    cosi = (nx * dx + ny * dy + nz * dz) / dn
+    if cosi > 0.0:  # make the normal face the camera
+        nx, ny, nz = -nx, -ny, -nz
+        cosi = -cosi
+    foot = best * dn * inv_f / max(-cosi, 0.15)
+    a = shade_texture(mats[int(p[1])], s, t, foot)
+    lam = max(nx * sun[0] + ny * sun[1] + nz * sun[2], 0.0)
+    if lam > 0.0:
+        lam *= lit_fraction(smap, sparams, hx, hy, hz, lam)
+    return a * (ambient + (1.0 - ambient) * lam), walk
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def trace(rays, rays_du, rays_dv, samples, center, rot, origin, prims, mats, offsets, indices,
+          tile, sun, ambient, sky, inv_f, smap, sparams, albedo_out, depth_out, walk_out):
+    """Cast rays per pixel; fill brightness (0..1), depth ``t`` (0 = sky) and walk flag.
+
+    Depth and walk flag come from the pixel-centre ray ``rays[i, j]``. The brightness is
+    the mean over the sub-pixel samples ``samples[k] = (du, dv)`` (pixels), whose rays are
+    ``rays + du * rays_du + dv * rays_dv`` (first-order, exact for a pinhole camera);
+    ``center`` is the index of the sample at ``(0, 0)``, whose hit is the centre ray's, or
+    -1. ``inv_f`` is the sample spacing over the focal length (texture footprint). Only
+    the primitives binned to a pixel's tile (:func:`bin_tiles`) are intersected.
     """
     H, W = rays.shape[0], rays.shape[1]
     tx = (W + tile - 1) // tile
     ox, oy, oz = origin[0], origin[1], origin[2]
+    ns = samples.shape[0]
     for i in prange(H):
         for j in range(W):
             cx, cy, cz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
             dx = rot[0, 0] * cx + rot[0, 1] * cy + rot[0, 2] * cz
             dy = rot[1, 0] * cx + rot[1, 1] * cy + rot[1, 2] * cz
             dz = rot[2, 0] * cx + rot[2, 1] * cy + rot[2, 2] * cz
-            best = INF
-            bk = -1
-            bf = 0
             tl = (i // tile) * tx + j // tile
-            for q in range(offsets[tl], offsets[tl + 1]):
-                k = indices[q]
-                p = prims[k]
-                typ = int(p[0])
-                if typ == QUAD:
-                    t, f = _hit_quad(p, ox, oy, oz, dx, dy, dz)
-                elif typ == BOX:
-                    t, f = _hit_box(p, ox, oy, oz, dx, dy, dz)
-                else:
-                    t, f = _hit_cyl(p, ox, oy, oz, dx, dy, dz)
-                if t < best:
-                    best = t
-                    bk = k
-                    bf = f
-            dn = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if bk < 0:
-                el = dy / dn
-                albedo_out[i, j] = sky * (0.8 + 0.2 * min(max(el * 3.0, 0.0), 1.0))
-                depth_out[i, j] = 0.0
-                walk_out[i, j] = 0
-                continue
-            p = prims[bk]
-            hx, hy, hz = ox + best * dx, oy + best * dy, oz + best * dz
-            nx, ny, nz, s, t, walk = _surface(p, bf, hx, hy, hz)
-            cosi = (nx * dx + ny * dy + nz * dz) / dn
-            if cosi > 0.0:  # make the normal face the camera
-                nx, ny, nz = -nx, -ny, -nz
-                cosi = -cosi
-            foot = best * dn * inv_f / max(-cosi, 0.15)
-            a = shade_texture(mats[int(p[1])], s, t, foot)
-            lam = max(nx * sun[0] + ny * sun[1] + nz * sun[2], 0.0)
-            if lam > 0.0:
-                lam *= lit_fraction(smap, sparams, hx, hy, hz, lam)
-            albedo_out[i, j] = a * (ambient + (1.0 - ambient) * lam)
-            depth_out[i, j] = best
+            best, bk, bf = _cast(prims, offsets, indices, tl, ox, oy, oz, dx, dy, dz)
+            depth_out[i, j] = best if bk >= 0 else 0.0
+            a0 = 0.0
+            if center >= 0:
+                a0, walk = _shade(prims, mats, best, bk, bf, ox, oy, oz, dx, dy, dz, sun,
+                                  ambient, sky, inv_f, smap, sparams)
+            elif bk >= 0:
+                walk = _surface(prims[bk], bf, ox + best * dx, oy + best * dy, oz + best * dz)[5]
+            else:
+                walk = 0
             walk_out[i, j] = walk
+            if ns == 1 and center == 0:
+                albedo_out[i, j] = a0
+                continue
+            acc = 0.0
+            for k in range(ns):
+                if k == center:
+                    acc += a0
+                    continue
+                su, sv = samples[k, 0], samples[k, 1]
+                ex = cx + su * rays_du[i, j, 0] + sv * rays_dv[i, j, 0]
+                ey = cy + su * rays_du[i, j, 1] + sv * rays_dv[i, j, 1]
+                ez = cz + su * rays_du[i, j, 2] + sv * rays_dv[i, j, 2]
+                sx = rot[0, 0] * ex + rot[0, 1] * ey + rot[0, 2] * ez
+                sy = rot[1, 0] * ex + rot[1, 1] * ey + rot[1, 2] * ez
+                sz = rot[2, 0] * ex + rot[2, 1] * ey + rot[2, 2] * ez
+                t, kk, ff = _cast(prims, offsets, indices, tl, ox, oy, oz, sx, sy, sz)
+                a, _ = _shade(prims, mats, t, kk, ff, ox, oy, oz, sx, sy, sz, sun, ambient,
+                              sky, inv_f, smap, sparams)
+                acc += a
+            albedo_out[i, j] = acc / ns
+
+
+def sample_offsets(n: int) -> tuple[np.ndarray, int]:
+    """Sub-pixel sample positions of ``n x n`` supersampling and the index of ``(0, 0)``.
+
+    A rotated grid (``n``-rooks): sample ``(a, b)``, ``a, b = 0..n-1``, sits at
+    ``du = (a + (b + 1/2) / n) / n - 1/2``, ``dv = (b + (n - 1 - a + 1/2) / n) / n - 1/2``,
+    so every sample has its own column and row offset (for ``n = 2`` the classic
+    rotated-grid pattern ``(±1/8, ±3/8)``, ``(±3/8, ∓1/8)``). The pattern is point
+    symmetric about the pixel centre: its mean is the centre, so averaging does not shift
+    the image. For odd ``n`` the centre is a sample (index returned), else -1.
+
+    Examples
+    --------
+    >>> s, c = sample_offsets(2)
+    >>> (s * 8).tolist(), c
+    ([[-3.0, -1.0], [-1.0, 3.0], [1.0, -3.0], [3.0, 1.0]], -1)
+    >>> sample_offsets(1)
+    (array([[0., 0.]]), 0)
+    """
+    n = int(n)
+    if n < 1:
+        raise ValueError(f"supersample must be at least 1, got {n}")
+    a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    a, b = a.ravel().astype(float), b.ravel().astype(float)
+    du = (a + (b + 0.5) / n) / n - 0.5
+    dv = (b + (n - 1 - a + 0.5) / n) / n - 0.5
+    s = np.ascontiguousarray(np.stack([du, dv], axis=1))
+    hit = np.flatnonzero((np.abs(s) < 1e-12).all(axis=1))
+    return s, int(hit[0]) if hit.size else -1
+
+
+def ray_derivatives(rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Change of the camera-frame ray per pixel along columns and rows, ``(h, w, 3)`` each.
+
+    Central differences (one-sided at the border): exact for a pinhole camera, whose rays
+    are linear in the pixel position, and first-order for a distorted one.
+    """
+    du = np.gradient(rays, axis=1) if rays.shape[1] > 1 else np.zeros_like(rays)
+    dv = np.gradient(rays, axis=0) if rays.shape[0] > 1 else np.zeros_like(rays)
+    return np.ascontiguousarray(du), np.ascontiguousarray(dv)
 
 
 def pinhole_rays(K: np.ndarray, size: tuple[int, int]) -> np.ndarray:
@@ -359,7 +449,7 @@ def distorted_ranges(ranges: np.ndarray, rays: np.ndarray, K: np.ndarray) -> np.
 def render_view(prims: np.ndarray, mats: np.ndarray, corners: np.ndarray, rays: np.ndarray,
                 rot: np.ndarray, origin: np.ndarray, K: np.ndarray, *, sun, ambient: float,
                 sky: float, cull_margin: float = 2.0, distorted: bool = False,
-                cull: bool = True, shadow=None):
+                cull: bool = True, shadow=None, supersample: int = 1, ray_derivs=None):
     """Render one camera: ``(brightness float32, depth float32, walk uint8)``, each ``(h, w)``.
 
     ``K`` is used for view culling and the pixel footprint only; the geometry comes from
@@ -367,6 +457,11 @@ def render_view(prims: np.ndarray, mats: np.ndarray, corners: np.ndarray, rays: 
     ``distorted`` camera (rays not those of ``K``) is culled with :func:`distorted_ranges`;
     ``cull=False`` intersects every primitive at every pixel. ``shadow`` is a
     ``(map, params)`` pair of :func:`bvs.sim.shadow.build_shadow_map` (None: no shadows).
+
+    ``supersample = n`` averages the brightness of ``n x n`` rays per pixel
+    (:func:`sample_offsets`; 1 = one ray through the pixel centre); depth and walk flag
+    always come from the pixel-centre ray. ``ray_derivs`` are
+    :func:`ray_derivatives` of ``rays`` (computed when None).
     """
     h, w = rays.shape[:2]
     rot = np.ascontiguousarray(rot, dtype=np.float64)
@@ -384,6 +479,12 @@ def render_view(prims: np.ndarray, mats: np.ndarray, corners: np.ndarray, rays: 
     walk = np.empty((h, w), np.uint8)
     smap, sparams = shadow if shadow is not None else (np.zeros((1, 1), np.float32),
                                                        np.zeros(SHADOW_PARAMS))
-    trace(rays, rot, origin, prims, mats, offsets, indices, TILE, sun, float(ambient),
-          float(sky), 1.0 / float(K[0, 0]), smap, sparams, alb, dep, walk)
+    samples, center = sample_offsets(supersample)
+    if samples.shape[0] == 1:
+        du = dv = rays  # not read
+    else:
+        du, dv = ray_derivatives(rays) if ray_derivs is None else ray_derivs
+    trace(rays, du, dv, samples, center, rot, origin, prims, mats, offsets, indices, TILE, sun,
+          float(ambient), float(sky), 1.0 / (float(K[0, 0]) * int(supersample)), smap, sparams,
+          alb, dep, walk)
     return alb, dep, walk

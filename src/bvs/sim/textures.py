@@ -2,9 +2,11 @@
 
 A texture is a function of the 2-D surface coordinate ``(s, t)`` in metres, so a
 surface point has the same brightness in both cameras and stereo correspondence is
-exact. Fine detail is faded out once its wavelength drops below about two pixel
+exact. Fine detail is faded out once its wavelength drops below about two sample
 footprints on the surface (a cheap analytic low-pass), which keeps distant textures
-from aliasing differently in the two views.
+from aliasing differently in the two views. The footprint is that of one ray: a pixel,
+or ``1/n`` of one with ``n x n`` supersampling (:mod:`bvs.sim.render`), whose box
+filter then does the rest.
 
 Material rows (``float64``, :data:`MAT_COLS` columns) hold
 ``[kind, albedo, contrast, scale, p1, p2, p3, seed]``:
@@ -33,12 +35,18 @@ MAT_COLS = 8
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _hash(ix: int, iy: int, seed: int) -> float:
-    """Integer lattice hash to [0, 1) (xorshift-multiply mix on 32 bits)."""
-    h = (ix * 374761393 + iy * 668265263 + seed * 1442695041) & 0xFFFFFFFF
+def _mix(h: int) -> float:
+    """Finish a lattice hash: xorshift-multiply mix on 32 bits, to [0, 1)."""
+    h = h & 0xFFFFFFFF
     h = ((h ^ (h >> 13)) * 1274126177) & 0xFFFFFFFF
     h = h ^ (h >> 16)
     return h / 4294967296.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _hash(ix: int, iy: int, seed: int) -> float:
+    """Integer lattice hash to [0, 1) (xorshift-multiply mix on 32 bits)."""
+    return _mix(ix * 374761393 + iy * 668265263 + seed * 1442695041)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -46,7 +54,7 @@ def _fade(x: float) -> float:
     return x * x * x * (x * (x * 6.0 - 15.0) + 10.0)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def value_noise(x: float, y: float, seed: int) -> float:
     """Value noise in [0, 1): hashed lattice values, quintic interpolation."""
     fx = np.floor(x)
@@ -55,10 +63,11 @@ def value_noise(x: float, y: float, seed: int) -> float:
     iy = int(fy)
     u = _fade(x - fx)
     v = _fade(y - fy)
-    a = _hash(ix, iy, seed)
-    b = _hash(ix + 1, iy, seed)
-    c = _hash(ix, iy + 1, seed)
-    d = _hash(ix + 1, iy + 1, seed)
+    h = ix * 374761393 + iy * 668265263 + seed * 1442695041  # _hash(ix, iy, seed), unmixed
+    a = _mix(h)
+    b = _mix(h + 374761393)
+    c = _mix(h + 668265263)
+    d = _mix(h + 374761393 + 668265263)
     return (a + (b - a) * u) * (1.0 - v) + (c + (d - c) * u) * v
 
 

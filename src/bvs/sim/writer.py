@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import BVSError
 from .camera import Rig
-from .frame import _rig, render_frame
+from .frame import SUPERSAMPLE, _rig, render_frame
 from .scenes import SCENES, resolve_name
 
 
@@ -124,8 +124,8 @@ def parse_videos(videos) -> list[str]:
 
 
 def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, scale: float = 1.0,
-             seed: int = 0, raw: bool = False, *, label_start: int = 30, label_step: int = 5,
-             progress: bool = True) -> list[str]:
+             seed: int = 0, raw: bool = False, *, supersample: int = SUPERSAMPLE,
+             label_start: int = 30, label_step: int = 5, progress: bool = True) -> list[str]:
     """Render synthetic walks into ``outdir`` in the thesis dataset layout.
 
     Parameters
@@ -143,6 +143,9 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
         Same seed, same bytes.
     raw : bool
         Write unrectified, distorted views (ground truth stays rectified).
+    supersample : int
+        Anti-aliasing, ``supersample²`` rays per pixel (default 2; 1 = one ray through
+        the pixel centre). Ground truth always comes from the pixel-centre ray.
     label_start, label_step : int
         Labelled frames are ``label_start, label_start + label_step, ...`` (thesis 4.2.2).
     progress : bool
@@ -158,6 +161,8 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
     """
     if not 0.05 <= scale <= 4:
         raise BVSError(f"--scale must be in [0.05, 4], got {scale}")
+    if int(supersample) != supersample or not 1 <= supersample <= 8:
+        raise BVSError(f"--supersample must be an integer in [1, 8], got {supersample}")
     names = parse_videos(videos)
     counts = frame_counts(names, frames)
     out = Path(outdir)
@@ -182,7 +187,8 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
                 for stale in d.glob("frame_[0-9][0-9][0-9][0-9][0-9]*.png"):
                     stale.unlink()  # frames of an earlier, longer run would mix in
             for k in range(counts[name]):
-                f = render_frame(name, k, scale=scale, seed=seed, raw=raw)
+                f = render_frame(name, k, scale=scale, seed=seed, raw=raw,
+                                 supersample=int(supersample))
                 files = [(img / f"frame_{k:05d}.png", f.left),
                          (img / f"frame_{k:05d}R.png", f.right),
                          (gtd / f"frame_{k:05d}.png", disparity_png(f.disparity))]
