@@ -34,11 +34,15 @@ def test_right_view_warped_by_gt_disparity_reproduces_left(video):
     warped, visible = warp_right_to_left(f)
     assert visible.mean() > 0.85
     err = np.abs(warped - f.left)[visible]
-    assert err.mean() < 1.6, err.mean()
-    assert np.median(err) < 0.5
+    assert err.mean() < 1.2, err.mean()  # measured 0.6-1.0 grey levels (supersampled)
+    assert np.median(err) < 0.45
     # a disparity off by 1.5 px must break the agreement (the test can fail)
     wrong, _ = warp_right_to_left(f, np.where(f.disparity > 0, f.disparity + 1.5, 0))
     assert np.abs(wrong - f.left)[visible].mean() > 2.5 * err.mean()
+    # and so must a sub-pixel bias of 0.3 px either way (a pixel-centre mix-up is 0.5)
+    for off in (-0.3, 0.3):
+        wrong, _ = warp_right_to_left(f, np.where(f.disparity > 0, f.disparity + off, 0))
+        assert np.abs(wrong - f.left)[visible].mean() > 1.4 * err.mean(), off
 
 
 def test_photometric_agreement_with_camera_effects_up_to_gain():
