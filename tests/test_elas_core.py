@@ -244,10 +244,11 @@ def test_rasterize_covers_the_hull_without_its_bottom_and_right_edges():
 
 def test_prior_table_is_the_paper_prior():
     p = elas.Params()
-    tab = dense.prior_table(p, 2) / 64.0
-    ref = (np.log(3) - np.log(3 + np.exp(-np.arange(3) ** 2 / 2))) / 0.02
-    np.testing.assert_allclose(tab, ref, atol=1 / 64)
-    assert tab[0] < tab[1] < tab[2] < 0
+    tab = dense.prior_table(p, 2)
+    ref = (np.log(3) - np.log(3 + np.exp(-np.arange(3) ** 2 / 2))) / 0.02   # -14.4, -9.2, -2.2
+    assert tab.dtype == np.int64
+    np.testing.assert_array_equal(tab, np.trunc(ref))                      # towards zero
+    assert tab.tolist() == [-14, -9, -2]
 
 
 # --- stages 10-14: post-processing ---------------------------------------------------

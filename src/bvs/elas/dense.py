@@ -2,14 +2,17 @@
 
 Every pixel inside a triangle takes the disparity that minimises
 
-    E(d) = SAD(f_l(u, v), f_r(u - d, v)) + prior(|d - d_p|),
-    prior(delta) = (-log(gamma + exp(-delta^2 / (2 sigma^2))) + log(gamma)) / beta,
+    E(d) = SAD(f_l(u, v), f_r(u - d, v)) + P(|d - d_p|),
+    P(delta) = trunc((-log(gamma + exp(-delta^2 / (2 sigma^2))) + log(gamma)) / beta),
 
 over the plane candidates ``|d - d_p| <= max(ceil(sigma*sradius), 2)`` around the
 truncated plane disparity ``d_p = int(a*u + b*v + c)`` (prior added) and the grid-vector
-candidates of the pixel's cell (no prior, i.e. prior(inf) = 0). This is the paper's
-energy (eq. 6) divided by beta with its constant removed. On planes steeper than
-``MAX_SLOPE`` along the rows the plane candidates are still tested, without the prior.
+candidates of the pixel's cell outside that window (no prior). This is the paper's
+energy (eq. 6) divided by beta with its constant removed; the prior is an integer table
+(truncated towards zero), so costs compare exactly. A plane steeper than ``MAX_SLOPE``
+along the rows, in this image's coordinates or the other image's, gets no prior: its
+plane candidates cost the descriptor SAD alone. Pixels and match targets closer than
+``WINDOW`` px to the left/right image border are not matched (measured on the oracle).
 """
 
 from __future__ import annotations
@@ -21,9 +24,11 @@ import numpy as np
 
 from ._simd import sad16
 
-#: planes steeper than this along the rows (|a|, px per px) get no prior: their plane
-#: candidates cost the descriptor SAD alone (measured on the oracle)
+#: planes steeper than this along the rows (|a|, px per px, in either image's coordinates)
+#: get no prior: their plane candidates cost the descriptor SAD alone (measured on the oracle)
 MAX_SLOPE = 0.7
+#: pixels u and match targets u -+ d must satisfy WINDOW <= . < W - WINDOW
+WINDOW = 2
 
 
 @nb.njit(nogil=True, cache=True)
@@ -87,7 +92,10 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
     oh, ow = out.shape
     steep = np.empty(planes.shape[0], np.bool_)
     for t in range(planes.shape[0]):
-        steep[t] = abs(planes[t, 0]) >= MAX_SLOPE
+        # the same plane in the other image's columns u' = u + sign*d has slope a / (1 + sign*a)
+        a = planes[t, 0]
+        den = 1.0 + sign * a
+        steep[t] = abs(a) >= MAX_SLOPE or den == 0.0 or abs(a / den) >= MAX_SLOPE
     for ov in nb.prange(oh):
         v = ov * sub
         row = v * w
@@ -95,13 +103,16 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
             out[ov, ou] = -10.0
             u = ou * sub
             t = tri[v, u]
-            if t < 0:
+            if t < 0 or u < WINDOW or u >= w - WINDOW:
                 continue
             if match_texture > 0 and tex[v, u] < match_texture:
                 continue
             ia = (row + u) * 16
             best = np.int64(1) << 40
             bd = -1
+            dp = int(planes[t, 0] * u + planes[t, 1] * v + planes[t, 2])
+            lo = max(dmin, dp - radius)
+            hi = min(dmax, dp + radius)
             gu = u // grid_size
             gv = v // grid_size
             ncand = 0
@@ -111,22 +122,21 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
                 ncand = counts[cell]
             for k in range(ncand):
                 d = cand[cell, k]
-                ut = u + sign * d
-                if ut < 0 or ut >= w:
+                if lo <= d <= hi:  # tested below, with the prior
                     continue
-                c = sad16(src, ia, dst, (row + ut) * 16) * 64
+                ut = u + sign * d
+                if ut < WINDOW or ut >= w - WINDOW:
+                    continue
+                c = np.int64(sad16(src, ia, dst, (row + ut) * 16))
                 if c < best:
                     best = c
                     bd = d
-            dp = int(planes[t, 0] * u + planes[t, 1] * v + planes[t, 2])
-            lo = max(dmin, dp - radius)
-            hi = min(dmax, dp + radius)
             use_prior = not steep[t]
             for d in range(lo, hi + 1):
                 ut = u + sign * d
-                if ut < 0 or ut >= w:
+                if ut < WINDOW or ut >= w - WINDOW:
                     continue
-                c = sad16(src, ia, dst, (row + ut) * 16) * 64
+                c = np.int64(sad16(src, ia, dst, (row + ut) * 16))
                 if use_prior:
                     c += prior[abs(d - dp)]
                 if c < best:
@@ -137,14 +147,15 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
 
 
 def prior_table(params, radius: int) -> np.ndarray:
-    """The prior of integer offsets 0..radius from the plane, in 1/64 SAD units.
+    """The prior of integer offsets 0..radius from the plane, in SAD units.
 
-    ``prior(delta) = (-log(gamma + exp(-delta^2 / (2 sigma^2))) + log(gamma)) / beta``,
-    rounded to a fixed point of 1/64 so that costs compare exactly in integers.
+    ``P(delta) = trunc((-log(gamma + exp(-delta^2 / (2 sigma^2))) + log(gamma)) / beta)``:
+    truncated towards zero to an integer, as the oracle shows (rounding, or keeping a
+    fraction, lowers the agreement on every pair).
     """
     delta = np.arange(radius + 1, dtype=np.float64)
     p = (np.log(params.gamma) - np.log(params.gamma + np.exp(-delta**2 / (2 * params.sigma**2))))
-    return np.round(p / params.beta * 64).astype(np.int64)
+    return np.trunc(p / params.beta).astype(np.int64)
 
 
 def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, grid_vector, params,
