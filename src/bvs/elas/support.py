@@ -211,12 +211,13 @@ def grid_to_points(grid: np.ndarray, step: int) -> np.ndarray:
 def add_corners(points: np.ndarray, width: int, height: int) -> np.ndarray:
     """Stage 5: support points at the 4 image corners, plus 2 for the right image.
 
-    Each corner copies the disparity d of the nearest support point (Euclidean; of equally
-    near ones the last in row-major order). The right image's right corners
-    ``(W - 1, v)`` are added in left coordinates as ``(W - 1 + d, v)``; its left corners
-    are already covered by the left image's (they lie at ``-d``, outside it). This set
-    of 6 was chosen on the oracle: adding ``(d, v)`` for the left corners too, as
-    reference/elas.md could be read, lowers the MIDDLEBURY agreement on every pair.
+    Each corner copies the disparity d of the nearest support point (Euclidean; of
+    equally near ones the first in column-major order, i.e. smallest u, then v). The
+    right image's right corners ``(W - 1, v)`` are added in left coordinates as
+    ``(W - 1 + d, v)``; its left corners are already covered by the left image's (they
+    lie at ``-d``, outside it). This set of 6 was chosen on the oracle: adding ``(d, v)``
+    for the left corners too, as reference/elas.md could be read, lowers the MIDDLEBURY
+    agreement on every pair.
 
     Examples
     --------
@@ -229,7 +230,10 @@ def add_corners(points: np.ndarray, width: int, height: int) -> np.ndarray:
     extra = []
     for u, v in ((0, 0), (0, height - 1), (width - 1, 0), (width - 1, height - 1)):
         dist = (points[:, 0] - u) ** 2 + (points[:, 1] - v) ** 2
-        d = int(points[len(points) - 1 - np.argmin(dist[::-1]), 2])  # ties: the last one
+        near = np.flatnonzero(dist == dist.min())
+        # ties: the first in column-major order (smallest u, then smallest v)
+        i = near[np.lexsort((points[near, 1], points[near, 0]))[0]]
+        d = int(points[i, 2])
         extra.append((u, v, d))
         if u > 0:
             extra.append((u + d, v, d))
