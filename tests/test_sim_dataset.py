@@ -106,7 +106,7 @@ def test_raw_render_rectified_with_its_calibration_matches_rectified_render(tmp_
         assert valid.mean() > 0.7
         errs.append(np.abs(rect - direct)[valid].mean())
         raw_errs.append(np.abs(img.astype(np.float64) - direct)[valid].mean())
-    assert max(errs) < 3.0, errs          # measured about 2.0 at scale 0.25
+    assert max(errs) < 2.5, errs          # measured about 1.6 at scale 0.25 (supersampled)
     assert min(raw_errs) > 2.5 * max(errs)  # without rectification it does not match
     # the written rectified P1/P2 are those of the rig
     rig = make_rig(scale, raw=True)
