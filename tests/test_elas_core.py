@@ -223,15 +223,17 @@ def test_planes_fit_exactly():
 
 
 def test_grid_vector_collects_and_dilates():
-    pts = np.array([[5, 5, 10], [45, 5, 30]], np.int32)
-    cand, counts, gw, gh = grid.grid_vector(pts, 60, 20, elas.Params(grid_size=20))
-    assert (gw, gh) == (3, 1)
-    assert cand[0, :counts[0]].tolist() == [9, 10, 11]
-    assert cand[1, :counts[1]].tolist() == [9, 10, 11, 29, 30, 31]   # 3x3 dilation
-    assert cand[2, :counts[2]].tolist() == [29, 30, 31]
+    pts = np.array([[5, 25, 10], [45, 25, 30]], np.int32)
+    cand, counts, gw, gh = grid.grid_vector(pts, 60, 40, elas.Params(grid_size=20))
+    assert (gw, gh) == (3, 2)
+    c = [cand[i, :counts[i]].tolist() for i in range(gw * gh)]
+    assert c[4] == [9, 10, 11, 29, 30, 31]   # cell (1, 1): 3x3 dilation of both points
+    assert c[5] == [29, 30, 31]
+    # the first row and the first column of cells get no candidates (their points count)
+    assert c[0] == c[1] == c[2] == c[3] == []
     # only whole cells exist: a 59-px wide image has 2, and a point at u = 45 is dropped
-    cand, counts, gw, gh = grid.grid_vector(pts, 59, 20, elas.Params(grid_size=20))
-    assert (gw, gh) == (2, 1) and cand[1, :counts[1]].tolist() == [9, 10, 11]
+    cand, counts, gw, gh = grid.grid_vector(pts, 59, 40, elas.Params(grid_size=20))
+    assert (gw, gh) == (2, 2) and cand[3, :counts[3]].tolist() == [9, 10, 11]
 
 
 def test_rasterize_covers_the_hull_without_its_bottom_and_right_edges():

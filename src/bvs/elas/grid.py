@@ -25,8 +25,8 @@ def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
             if dmin <= d <= dmax:
                 have[gv, gu, d - dmin] = True
     dil = np.zeros((gh, gw, nd), np.bool_)
-    for gv in range(gh):
-        for gu in range(gw):
+    for gv in range(1, gh):  # the first row and column of cells get no candidates
+        for gu in range(1, gw):
             for jv in range(max(0, gv - 1), min(gh, gv + 2)):
                 for ju in range(max(0, gu - 1), min(gw, gu + 2)):
                     for k in range(nd):
@@ -63,7 +63,11 @@ def grid_vector(points: np.ndarray, width: int, height: int, params, right: bool
     counts : (cells,) int32 array, how many entries of each row of ``cand`` are used
     gw, gh : int, number of cells per row and per column. Only whole cells exist
         (``W // grid_size`` x ``H // grid_size``): pixels in the partial cells at the right
-        and bottom border get no grid candidates, as in the reference.
+        and bottom border get no grid candidates, as in the reference. Nor do the cells of
+        the first row and the first column (``u < grid_size`` or ``v < grid_size``), though
+        their support points count for their neighbours (measured on the oracle: with
+        candidates there the left/top border of urban2 ROBOTICS and the MIDDLEBURY corner
+        triangles disagree).
     """
     us = points[:, 0] - (points[:, 2] if right else 0)
     return _grid(np.ascontiguousarray(us, np.int64), np.ascontiguousarray(points[:, 1], np.int64),
