@@ -149,3 +149,20 @@ def test_rerun_with_fewer_frames_leaves_no_stale_files(tmp_path):
         "frame_00030.png"]
     assert len(list((tmp_path / "meta" / "gt_disparity" / "sign").iterdir())) == 32
     assert (tmp_path / "img" / "sign" / "notes.txt").read_text() == "kept"
+
+
+def test_cli_supersample_option(tmp_path, capsys):
+    args = ["--videos", "sign", "--frames", "2", "--scale", "0.1", "--no-progress"]
+    assert main(["sim", str(tmp_path / "one"), *args, "--supersample", "1"]) == 0
+    generate(tmp_path / "api1", videos="sign", frames=2, scale=0.1, supersample=1,
+             progress=False)
+    generate(tmp_path / "api2", videos="sign", frames=2, scale=0.1, progress=False)
+    one, api1, api2 = (_digest(tmp_path / x) for x in ("one", "api1", "api2"))
+    assert one == api1
+    img = [k for k in one if k.startswith("img/")]
+    assert img and all(one[k] != api2[k] for k in img)  # the default anti-aliases
+    gt = [k for k in one if k.startswith("meta/")]
+    assert gt and all(one[k] == api2[k] for k in gt)  # ground truth is the same
+    capsys.readouterr()
+    assert main(["sim", str(tmp_path / "bad"), *args, "--supersample", "0"]) == 2
+    assert "--supersample" in capsys.readouterr().err
