@@ -167,9 +167,9 @@ def test_support_candidates_find_the_shift():
     p = elas.Params(disp_max=40)
     dl, tl = descriptor_and_texture(left)
     dr, tr = descriptor_and_texture(right)
-    g = support.candidate_grid(dl, dr, tl, tr, p)
+    g = support.candidate_grid(dl, dr, tl, tr, p)[1:, 1:]   # row/column 0: never matched
     found = g[g >= 0]
-    assert found.size > 0.5 * g[1:, 1:].size
+    assert found.size > 0.5 * g.size
     assert np.mean(found == 9) > 0.95
 
 
@@ -179,7 +179,21 @@ def test_support_candidates_need_uniqueness():
     img = np.tile(tile, (1, 12)).astype(np.uint8)
     p = elas.Params(disp_max=40)
     d, t = descriptor_and_texture(img)
-    assert (support.candidate_grid(d, d, t, t, p) < 0).all()
+    g = support.candidate_grid(d, d, t, t, p)
+    assert (g[1:, 1:] < 0).all()
+    assert (g[0] == 0).all() and (g[:, 0] == 0).all()     # never matched, disparity 0
+
+
+def test_grid_border_counts_for_consistency_but_is_no_support_point():
+    g = np.full((12, 12), -1, np.int32)
+    g[0, :] = 0
+    g[:, 0] = 0
+    g[3, 6] = 4                 # alone, but within 5 of the border's 0 and 5 cells of it
+    g[8, 8] = 7                 # alone and 7 from 0
+    out = support.remove_inconsistent(g, elas.Params())
+    assert out[3, 6] == 4 and out[8, 8] == -1
+    pts = support.grid_to_points(out, 5)
+    assert pts.tolist() == [[30, 15, 4]]
 
 
 def test_remove_inconsistent_drops_isolated_points():

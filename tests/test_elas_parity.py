@@ -27,13 +27,10 @@ CASES = [(pair, cfg, key) for pair in PAIRS for cfg in CONFIGS
 
 #: measured misses (see benchmarks/RESULTS-elas.md); xfail, not skip, so a fix shows up
 KNOWN_MISSES = {
-    ("urban2", "robotics_pol1", "D1"): "valid/invalid 98.8 %, density -0.4 pp",
-    ("urban2", "robotics_pol0", "D1"): "valid/invalid 98.8 %, density -0.4 pp",
-    ("urban2", "robotics_pol0", "D2"): "valid/invalid 98.6 %, density -0.5 pp",
-    ("urban1", "middlebury_pol0", "D1"): "agreement 96.8 % (corner triangles, borders)",
-    ("urban1", "middlebury_pol0", "D2"): "agreement 97.1 % (corner triangles, borders)",
-    ("urban2", "middlebury_pol0", "D1"): "agreement 96.4 % (corner triangles, borders)",
-    ("urban2", "middlebury_pol0", "D2"): "agreement 96.1 % (corner triangles, borders)",
+    ("urban1", "middlebury_pol0", "D1"): "agreement 98.8 % (left/top border rows)",
+    ("urban1", "middlebury_pol0", "D2"): "agreement 99.0 %, within 3 px 99.45 %",
+    ("urban2", "middlebury_pol0", "D1"): "agreement 98.7 % (left/top border rows)",
+    ("urban2", "middlebury_pol0", "D2"): "agreement 99.1 %, within 3 px 99.45 %",
 }
 
 _cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
@@ -52,7 +49,7 @@ def _case_params():
     for case in CASES:
         marks = []
         if case in KNOWN_MISSES:
-            marks.append(pytest.mark.xfail(reason=KNOWN_MISSES[case], strict=False))
+            marks.append(pytest.mark.xfail(reason=KNOWN_MISSES[case], strict=True))
         out.append(pytest.param(*case, marks=marks, id="-".join(case)))
     return out
 

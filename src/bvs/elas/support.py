@@ -78,6 +78,8 @@ def _candidates(l64, r64, tex_l, tex_r, step, nu, nv, dmin, dmax, threshold, min
                 lr_threshold):
     h, w = tex_l.shape
     grid = np.full((nv, nu), -1, np.int32)
+    grid[0, :] = 0  # never matched; they hold disparity 0 (see candidate_grid)
+    grid[:, 0] = 0
     for iv in nb.prange(1, nv):
         v = iv * step
         if v - 2 < 3 or v + 2 > h - 4:
@@ -109,6 +111,13 @@ def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
     A match is kept when its texture is at least ``support_texture`` in both images, it
     is unique (``best < support_threshold * second_best``) and matching back from the
     right image agrees within ``lr_threshold``.
+
+    The first row and column of the grid (``u = 0`` or ``v = 0``) are never matched and
+    hold disparity 0: they count as neighbours in :func:`remove_inconsistent` and
+    :func:`remove_redundant` (so a low-disparity point near the top or left border is
+    "consistent"), but :func:`grid_to_points` never makes them support points. This was
+    read off the oracle: it keeps such points (urban2 ROBOTICS: a wedge of the left
+    border, 0.45 % of the pixels, and the MIDDLEBURY corner triangles depend on it).
     """
     step = params.candidate_stepsize
     h, w = tex_l.shape
@@ -203,8 +212,13 @@ def remove_redundant(grid: np.ndarray, params) -> np.ndarray:
 
 
 def grid_to_points(grid: np.ndarray, step: int) -> np.ndarray:
-    """The valid cells of a candidate grid as an (N, 3) int32 array of (u, v, d)."""
-    iv, iu = np.nonzero(grid >= 0)
+    """The valid cells of a candidate grid as an (N, 3) int32 array of (u, v, d).
+
+    Row 0 and column 0 (never matched, see :func:`candidate_grid`) are left out.
+    """
+    iv, iu = np.nonzero(grid[1:, 1:] >= 0)
+    iv += 1
+    iu += 1
     return np.stack([iu * step, iv * step, grid[iv, iu]], axis=1).astype(np.int32)
 
 
