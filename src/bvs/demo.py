@@ -31,15 +31,30 @@ def _say(msg: str) -> None:
     print(f"[demo] {msg}", flush=True)
 
 
+def _sample_stamp() -> str:
+    """Identifies the sample: its settings and the renderer's source code."""
+    import hashlib
+
+    from . import sim
+
+    h = hashlib.sha1(f"{SAMPLE_VIDEOS} {FRAMES} {SCALE} seed=0".encode())
+    for src in sorted(Path(sim.__file__).parent.glob("*.py")):
+        h.update(src.read_bytes())
+    return h.hexdigest()
+
+
 def make_sample(sample: Path) -> None:
-    """Render the sample once; later runs reuse it."""
+    """Render the sample once; later runs reuse it while the renderer is unchanged."""
     from .sim import generate
 
-    if (sample / "videos.txt").exists() and (sample / "calib.yml").exists():
+    stamp_file = sample / ".bvs-sample-stamp"
+    stamp = _sample_stamp()
+    if stamp_file.exists() and stamp_file.read_text().strip() == stamp:
         _say(f"using the cached sample in {sample}")
         return
     _say(f"rendering {len(SAMPLE_VIDEOS)} synthetic walks x {FRAMES} frames into {sample}")
     generate(sample, videos=SAMPLE_VIDEOS, frames=FRAMES, scale=SCALE, seed=0)
+    stamp_file.write_text(stamp + "\n")
 
 
 def run_pipeline(conf: Path, out: Path) -> Path:
