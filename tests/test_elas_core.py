@@ -322,6 +322,19 @@ def test_median_removes_spikes_and_keeps_invalid():
     assert out[4, 4] == 7 and out[0, 0] == -10
 
 
+def test_median_borders_three_columns_four_rows():
+    # the column pass leaves rows 0-3 and H-4..H-1, filters row 4
+    d = np.full((12, 12), 7, np.float32)
+    d[3] = d[4] = d[8] = 40
+    out = postprocess.median(d)
+    assert (out[3] == 40).all() and (out[8] == 40).all() and (out[4] == 7).all()
+    # the row pass leaves columns 0-2 and W-3..W-1, filters column 3
+    d = np.full((12, 12), 7, np.float32)
+    d[:, 2] = d[:, 3] = 40
+    out = postprocess.median(d)
+    assert (out[:, 2] == 40).all() and (out[:, 3] == 7).all()
+
+
 def test_concurrent_calls_from_two_threads_are_deterministic():
     import threading
 

@@ -27,10 +27,7 @@ CASES = [(pair, cfg, key) for pair in PAIRS for cfg in CONFIGS
 
 #: measured misses (see benchmarks/RESULTS-elas.md); xfail, not skip, so a fix shows up
 KNOWN_MISSES = {
-    ("urban1", "middlebury_pol0", "D1"): "agreement 98.8 % (left/top border rows)",
-    ("urban1", "middlebury_pol0", "D2"): "agreement 99.0 %, within 3 px 99.45 %",
-    ("urban2", "middlebury_pol0", "D1"): "agreement 98.7 % (left/top border rows)",
-    ("urban2", "middlebury_pol0", "D2"): "agreement 99.1 %, within 3 px 99.45 %",
+    ("urban2", "middlebury_pol0", "D1"): "agreement 98.8 %, within 3 px 99.3 % (top/left border)",
 }
 
 _cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}

@@ -221,11 +221,11 @@ def adaptive_mean(d: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
-def _median_line(src, dst, n, r):
+def _median_line(src, dst, n, r, border):
     buf = np.empty(2 * r + 1, np.float32)
     for i in range(n):
         c = src[i]
-        if c < 0 or i < r or i >= n - r:
+        if c < 0 or i < border or i >= n - border:
             dst[i] = c
             continue
         m = 0
@@ -243,28 +243,30 @@ def _median_line(src, dst, n, r):
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _median(d, r):
+def _median(d, r, border_cols, border_rows):
     h, w = d.shape
     tmp = np.empty_like(d)
     for v in nb.prange(h):
-        _median_line(d[v], tmp[v], w, r)
+        _median_line(d[v], tmp[v], w, r, border_cols)
     t = np.ascontiguousarray(tmp.T)
     o = np.empty_like(t)
     for u in nb.prange(w):
-        _median_line(t[u], o[u], h, r)
+        _median_line(t[u], o[u], h, r, border_rows)
     return np.ascontiguousarray(o.T)
 
 
 def median(d: np.ndarray, taps: int = 7) -> np.ndarray:
     """Stage 14: separable median (rows, then columns) over the valid pixels of a window.
 
-    The ``taps // 2`` pixels next to each image border keep their value in the pass along
-    that direction (measured on the oracle: filtering them with a truncated window does
-    not match it).
+    The ``taps // 2`` columns next to the left and right border keep their value in the
+    row pass, and the ``taps // 2 + 1`` rows next to the top and bottom border in the
+    column pass (measured on the oracle: filtering them with a truncated window does not
+    match it, nor does a 3-row border: MIDDLEBURY urban1 agreement 98.8 % -> 99.1 %).
 
     Examples
     --------
     >>> median(np.array([[1, 1, 1, 1, 9, 1, 1, 1, 1]], np.float32)).tolist()
     [[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]]
     """
-    return _median(np.ascontiguousarray(d, np.float32), taps // 2)
+    r = taps // 2
+    return _median(np.ascontiguousarray(d, np.float32), r, r, r + 1)
