@@ -6,7 +6,7 @@ Every pixel inside a triangle takes the disparity that minimises
     P(delta) = trunc((-log(gamma + exp(-delta^2 / (2 sigma^2))) + log(gamma)) / beta),
 
 over the plane candidates ``|d - d_p| <= max(ceil(sigma*sradius), 2)`` around the
-truncated plane disparity ``d_p = int(a*u + b*v + c)`` (prior added) and the grid-vector
+truncated plane disparity ``d_p = int(a*u + b*v + c)`` (float32; prior added) and the grid-vector
 candidates of the pixel's cell outside that window (no prior). This is the paper's
 energy (eq. 6) divided by beta with its constant removed; the prior is an integer table
 (truncated towards zero), so costs compare exactly. A plane steeper than ``MAX_SLOPE``
@@ -110,7 +110,9 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
             ia = (row + u) * 16
             best = np.int64(1) << 40
             bd = -1
-            dp = int(planes[t, 0] * u + planes[t, 1] * v + planes[t, 2])
+            # single precision, as the oracle shows (planes through integer disparities
+            # often hit integers exactly, where the rounding decides the truncation)
+            dp = int(planes[t, 0] * np.float32(u) + planes[t, 1] * np.float32(v) + planes[t, 2])
             lo = max(dmin, dp - radius)
             hi = min(dmax, dp + radius)
             gu = u // grid_size
@@ -172,7 +174,7 @@ def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, grid_vector, pa
     if out is None:
         out = np.empty((h // sub, w // sub), np.float32)
     cand, counts, gw, gh = grid_vector
-    _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float64),
+    _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float32),
            cand, counts, gw, gh, params.grid_size, 1 if right else -1, params.disp_min,
            params.disp_max, radius, prior_table(params, radius), params.match_texture, sub, out)
     return out
