@@ -197,12 +197,13 @@ NOTES = """Notes:
 - Speed target (our/SGBM <= libelas/SGBM on every pair, numba on both cores): met.
   Qhull (scipy.spatial.Delaunay, serial, ~40 ms on aloe) is now the largest stage and
   limits the 1 -> 2 thread speedup.
-- Parity: every ROBOTICS map of aloe, cones and urban1 and the MIDDLEBURY maps of aloe
-  and cones pass all limits. Misses: urban2 ROBOTICS (valid/invalid 98.6-98.8 %,
-  density -0.4 pp: low-texture support points near the left border and in the sky that
-  the reference keeps) and urban1/urban2 MIDDLEBURY (agreement 96.1-97.1 %; image-border
-  and corner-triangle behaviour; ~99.3 % in the interior). These are xfail in
-  tests/test_elas_parity.py. Motorcycle bad-2.0: 0.186 ROBOTICS (ref 0.186), 0.094
+- Parity: 19 of the 20 maps pass all limits, every ROBOTICS one among them. The one
+  miss is urban2 MIDDLEBURY D1 (agreement ~98.8 %, within 3 px ~99.3 %): the rows next
+  to the descriptor border (v = 3, 4, H-5, H-4) inside the corner triangles, where the
+  reference leaves whole rows invalid for the column pass to fill and we keep some
+  matches; about the size of the effect of another valid Delaunay triangulation of the
+  collinear top/bottom support rows (issue: up to 0.46 %). It is xfail (strict) in
+  tests/test_elas_parity.py. Motorcycle bad-2.0: 0.187 ROBOTICS (ref 0.186), 0.094
   MIDDLEBURY (ref 0.095)."""
 
 

@@ -224,6 +224,14 @@ def test_add_corners_copies_nearest_disparity():
     assert corner[(99, 59)] == 11 and corner[(110, 59)] == 11
 
 
+def test_add_corners_ties_go_to_the_first_in_column_major_order():
+    # (20, 9) and (50, 39) are equally near the corner (0, 59); the smaller u wins, though
+    # the other comes later in row-major order
+    pts = np.array([[20, 9, 3], [50, 39, 8], [90, 5, 11]], np.int32)
+    out = support.add_corners(pts, 100, 60)
+    assert out[4].tolist() == [0, 59, 3]
+
+
 # --- stages 6-8 ----------------------------------------------------------------------
 
 def test_planes_fit_exactly():
@@ -256,6 +264,40 @@ def test_rasterize_covers_the_hull_without_its_bottom_and_right_edges():
     tm = dense.rasterize(verts, tris, 20, 20)
     assert (tm[:10, :10] >= 0).all()
     assert (tm[10:, :] == -1).all() and (tm[:, 10:] == -1).all()
+
+
+def _flat_dense(plane, right=False, w=80, h=40, u=40, v=20):
+    """dense_match on a flat pair (every SAD is 0) under one plane and no grid candidates."""
+    img = np.full((h, w), 100, np.uint8)
+    desc, tex = descriptor_and_texture(img)
+    tri = np.zeros((h, w), np.int32)
+    empty = (np.zeros((1, 1), np.int32), np.zeros(1, np.int32), 1, 1)
+    out = dense.dense_match(desc, desc, tex, tri, np.array([plane], np.float64), empty,
+                            elas.Params(match_texture=0), right=right)
+    return out[v, u]
+
+
+def test_dense_slope_rule_in_both_images_coordinates():
+    # all costs are equal, so the prior picks d_p = 10; without it the first candidate
+    # d_p - 2 wins. a = 0.5 is steep for the left image (a / (1 - a) = 1), not for the
+    # right one (a / (1 + a) = 1/3); a = -0.5 the other way round.
+    assert _flat_dense((0.5, 0.0, -10.0)) == 8
+    assert _flat_dense((-0.5, 0.0, 30.0)) == 10
+    assert _flat_dense((0.5, 0.0, -10.0), right=True) == 10
+    assert _flat_dense((-0.5, 0.0, 30.0), right=True) == 8
+    assert _flat_dense((0.0, 0.75, -5.0)) == 10        # the column slope does not count
+
+
+def test_dense_skips_the_two_border_columns_and_their_targets():
+    left, right = _shifted_pair(h=40, w=60, shift=7, seed=3)
+    dl, tl = descriptor_and_texture(left)
+    dr, tr = descriptor_and_texture(right)
+    tri = np.zeros((40, 60), np.int32)
+    g = grid.grid_vector(np.array([[30, 20, 7]], np.int32), 60, 40, elas.Params())
+    out = dense.dense_match(dl, dr, tl, tri, np.array([[0.0, 0.0, 7.0]]), g, elas.Params())
+    assert (out[:, :7] == -10).all()              # u < 2, or every u - d < 2 (d <= 9)
+    assert (out[:, -2:] == -10).all()
+    assert np.mean(out[5:-5, 10:-5] == 7) > 0.9
 
 
 def test_prior_table_is_the_paper_prior():
