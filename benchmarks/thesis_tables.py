@@ -47,7 +47,9 @@ def main() -> None:
         results = evaluate(data, HERE.parent / "out" / f"thesis_tables_{stereo}", stereo=stereo,
                            workers=args.workers)
         timings[stereo] = time.perf_counter() - t
-        md = table_md(results).splitlines()
+        # Nest the report's own headings under this section's.
+        md = [("#" + line) if line.startswith("## ") else line
+              for line in table_md(results).splitlines()]
         # Put the thesis' x̄ row right under ours in the means table.
         for i, line in enumerate(md):
             if line.startswith("| x̄ (frame-weighted)"):
@@ -55,7 +57,7 @@ def main() -> None:
                 break
         title = {"gt": "Ground-truth disparity (detector alone)",
                  "elas": "ELAS disparity (thesis StereoELAS settings)"}[stereo]
-        sections += [f"## {title}", "", *md[1:], ""]
+        sections += [f"## {title}", *md[1:], ""]
     w, h = int(round(1028 * args.scale)), int(round(768 * args.scale))
     head = [
         "# Thesis tables on the synthetic 20-scene set",
