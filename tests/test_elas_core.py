@@ -244,6 +244,13 @@ def test_planes_fit_exactly():
     np.testing.assert_allclose(abc_r[:, 0], 0.2 / (1 - 0.2), atol=1e-9)   # a / (1 - a)
 
 
+def test_planes_of_a_degenerate_triangle_are_flat_not_an_error():
+    pts = np.array([[0, 0, 10], [20, 0, 14], [40, 0, 18], [0, 20, 6]], np.int32)
+    abc = triangulation.planes(pts, np.array([[0, 1, 2], [0, 1, 3]]))
+    assert abc[0].tolist() == [0.0, 0.0, 14.0]                 # collinear: zero area
+    np.testing.assert_allclose(abc[1], [0.2, -0.2, 10.0], atol=1e-9)
+
+
 def test_grid_vector_collects_and_dilates():
     pts = np.array([[5, 25, 10], [45, 25, 30]], np.int32)
     cand, counts, gw, gh = grid.grid_vector(pts, 60, 40, elas.Params(grid_size=20))

@@ -57,4 +57,10 @@ def planes(points: np.ndarray, triangles: np.ndarray, right: bool = False) -> np
     xy = uv(points, right)
     a = np.concatenate([xy[triangles], np.ones(triangles.shape + (1,))], axis=2)
     d = points[:, 2].astype(np.float64)[triangles]
-    return np.linalg.solve(a, d[..., None])[..., 0]
+    # a degenerate (zero-area) triangle covers no pixel; give it a flat plane, not an error
+    ok = np.abs(np.linalg.det(a)) > 1e-9
+    out = np.zeros(triangles.shape, np.float64)
+    out[~ok, 2] = d[~ok].mean(axis=1)
+    if ok.any():
+        out[ok] = np.linalg.solve(a[ok], d[ok][..., None])[..., 0]
+    return out
