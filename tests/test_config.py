@@ -303,4 +303,4 @@ def test_from_string_source_uses_base_dir(tmp_path):
     write(tmp_path / "inc.conf", "[i]\nv = 1\n")
     cfg = Config.from_string("source inc.conf\n", base_dir=str(tmp_path))
     assert cfg.get("i", "v", int) == 1
-    assert os.path.isabs(cfg.files[0]) or cfg.files[0].endswith("inc.conf")
+    assert cfg.files == [os.path.join(str(tmp_path), "inc.conf")]

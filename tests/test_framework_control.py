@@ -89,13 +89,17 @@ def test_pools_added_and_removed_at_runtime(tmp_path):
         assert s.step(2) == 2
 
 
-def test_min_round_time_caps_the_rate(tmp_path):
+def test_min_round_time_caps_the_rate(tmp_path, monkeypatch):
+    # The cap is checked through the sleeps the control asks for, not the wall clock.
+    import bvs.control
+
+    slept = []
+    monkeypatch.setattr(bvs.control.time, "sleep", lambda s: slept.append(s))
     with system(tmp_path, "minRoundTime = 20\nmodules = s(Src)\n") as s:
-        t0 = time.perf_counter()
         s.step(10)
-        elapsed = time.perf_counter() - t0
-    assert elapsed >= 10 * 0.020 * 0.95  # a lower bound: correctness, not speed
-    assert s.info.last_round_ms >= 19 and 0 < s.info.fps <= 52
+    assert len(slept) == 10
+    assert all(0.0 < x <= 0.020 for x in slept)
+    assert sum(slept) > 10 * 0.020 * 0.5  # a no-op round leaves most of the 20 ms to sleep
 
 
 def test_info(tmp_path):

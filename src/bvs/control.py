@@ -87,6 +87,7 @@ class Control:
         self._cross_outputs: list = []
         self._round_start = 0.0
         self.on_unload: Callable[[ModuleHandle, str], None] | None = None
+        self._retired: list[threading.Thread] = []
 
     # -- pools ----------------------------------------------------------------
 
@@ -108,6 +109,9 @@ class Control:
         if not pool.modules and pool.name != MAIN:
             pool.removed = True
             del self.pools[pool.name]
+            self.info.pools.pop(pool.name, None)
+            if pool.thread is not None:
+                self._retired.append(pool.thread)  # joined by terminate()
             self.barrier.parties -= 1
             with self._cond:
                 self._cond.notify_all()
@@ -147,29 +151,26 @@ class Control:
     def _run_pool(self, pool: Pool) -> None:
         t0 = time.perf_counter()
         clock = time.perf_counter
+        account = self._account
         for h in pool.modules:
             ts = clock()
             try:
                 status = h.execute()
             except (Exception, SystemExit):  # sys.exit() in a module must not end a pool
                 # thread (the barrier would wait for it forever) nor the process
-                te = clock()
-                self._record(h, ts, te)
+                account(h, ts)
                 self._on_exception(h)
                 continue
-            te = clock()
-            s = h.stats
-            s.last_ms = ms = (te - ts) * 1000.0
-            s.total_ms += ms
-            s.rounds += 1
+            account(h, ts)
             if status is not None and status is not _OK:
                 self._on_status(h, status)
         self.info.pools[pool.name] = (time.perf_counter() - t0) * 1000.0
 
     @staticmethod
-    def _record(h: ModuleHandle, ts: float, te: float) -> None:
+    def _account(h: ModuleHandle, started: float) -> None:
+        """Record the duration of one execute() that began at ``started``."""
         s = h.stats
-        s.last_ms = ms = (te - ts) * 1000.0
+        s.last_ms = ms = (time.perf_counter() - started) * 1000.0
         s.total_ms += ms
         s.rounds += 1
 
@@ -264,13 +265,8 @@ class Control:
                 self._to_unload.clear()
                 changed = True
             while self._pending:
-                fn, fut = self._pending.popleft()
                 changed = True
-                if fut.set_running_or_notify_cancel():
-                    try:
-                        fut.set_result(fn())
-                    except BaseException as exc:
-                        fut.set_exception(exc)
+                _run_command(*self._pending.popleft())
             if changed:
                 self.refresh_data_flow()
             if self._budget > 0:
@@ -321,13 +317,10 @@ class Control:
             try:
                 while self._continue:
                     self._run_pool(main)
-                    if barrier.parties == 1:
-                        barrier.wait()  # no other party: runs the action directly
-                    else:
-                        try:
-                            barrier.wait()
-                        except BarrierAborted:
-                            break
+                    try:
+                        barrier.wait()  # the last party to arrive runs the action
+                    except BarrierAborted:
+                        break
             finally:
                 with self._pending_mutex:
                     self._driving = False
@@ -349,31 +342,19 @@ class Control:
                 return fut
         # Idle: wait for the lock (another command, or a drive() finishing up).
         with self._drive_lock:
-            fut.set_running_or_notify_cancel()
-            try:
-                fut.set_result(fn())
-            except BaseException as exc:
-                fut.set_exception(exc)
+            _run_command(fn, fut)
             self.refresh_data_flow()
         return fut
 
     def _apply_pending_now(self) -> None:
         while self._pending:
-            fn, fut = self._pending.popleft()
-            if fut.set_running_or_notify_cancel():
-                try:
-                    fut.set_result(fn())
-                except BaseException as exc:
-                    fut.set_exception(exc)
+            _run_command(*self._pending.popleft())
         self.refresh_data_flow()
 
     @property
     def busy(self) -> bool:
         """True while some thread is running rounds."""
-        if self._drive_lock.acquire(blocking=False):
-            self._drive_lock.release()
-            return False
-        return True
+        return self._driving
 
     def terminate(self) -> None:
         """End every pool thread. The caller must not be driving rounds."""
@@ -383,6 +364,16 @@ class Control:
             with self._cond:
                 self._cond.notify_all()
             self.barrier.abort()
-            for pool in list(self.pools.values()):
-                if pool.thread is not None:
-                    pool.thread.join(timeout=5)
+            threads = [p.thread for p in self.pools.values() if p.thread is not None]
+            for t in threads + self._retired:
+                if t is not threading.current_thread():
+                    t.join(timeout=5)
+
+
+def _run_command(fn: Callable[[], Any], fut: Future) -> None:
+    """Run a queued command and put its result (or exception) into its future."""
+    if fut.set_running_or_notify_cancel():
+        try:
+            fut.set_result(fn())
+        except BaseException as exc:
+            fut.set_exception(exc)

@@ -120,11 +120,14 @@ class BVS:
                            f"{type(exc).__name__}: {exc}") from exc
         try:
             instance.setup()
-        except BVSError as exc:
-            raise BVSError(f"module {spec.id!r} ({spec.library}): setup failed: {exc}") from exc
         except Exception as exc:
+            try:  # teardown is always called once, also after a failed setup
+                instance.teardown()
+            except Exception:
+                instance.log.exception("teardown after the failed setup failed too")
+            detail = str(exc) if isinstance(exc, BVSError) else f"{type(exc).__name__}: {exc}"
             raise BVSError(f"module {spec.id!r} ({spec.library}): setup failed: "
-                           f"{type(exc).__name__}: {exc}") from exc
+                           f"{detail}") from exc
         stats = ModuleStats(pool=None, library=spec.library)
         handle = ModuleHandle(spec, instance, stats, self._pool_for(spec))
         stats.pool = handle.pool
@@ -138,8 +141,17 @@ class BVS:
     def connect_all(self) -> None:
         """Make every pending connection (all modules are loaded by now)."""
         pending, self._pending_connections = self._pending_connections, []
+        first_error: BVSError | None = None
         for handle in pending:
-            self._connect(handle)
+            try:
+                self._connect(handle)
+            except BVSError as exc:
+                # A module that cannot be connected is unloaded, not left half-wired.
+                self._unload_handle(handle, "failed to connect")
+                first_error = first_error or exc
+        if first_error is not None:
+            self.control.refresh_data_flow()
+            raise first_error
         # Inputs of other modules that named a module loaded later (e.g. after unload+load).
         for handle in self.modules.values():
             for inp, (src_id, _) in handle.spec.connections.items():
@@ -199,6 +211,7 @@ class BVS:
         self.control.remove(handle)
         self._disconnect(handle)
         self.modules.pop(handle.spec.id, None)
+        self.info.modules.pop(handle.spec.id, None)
         try:
             handle.instance.teardown()
         except Exception:

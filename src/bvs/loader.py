@@ -12,6 +12,7 @@ A library name resolves, in this order:
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.machinery
 import importlib.metadata
@@ -155,7 +156,7 @@ class Loader:
             # The bytecode cache is validated by mtime (seconds) and size only: an edit
             # of the same size within the same second would load the stale code.
             cache = importlib.util.cache_from_source(ref.origin)
-            if os.path.exists(cache):
+            with contextlib.suppress(OSError):  # read-only places keep their cache
                 os.remove(cache)
         mod = importlib.util.module_from_spec(spec)
         # Register only after a successful exec: a broken file keeps the old one.
@@ -187,7 +188,7 @@ def _reload_copy(old: types.ModuleType, name: str) -> types.ModuleType:
     if spec.origin and spec.origin.endswith(".py"):
         # Force a recompile from source even within the same second.
         cache = importlib.util.cache_from_source(spec.origin)
-        if os.path.exists(cache):
+        with contextlib.suppress(OSError):  # read-only installs keep their cache
             os.remove(cache)
     spec.loader.exec_module(fresh)
     sys.modules[name] = fresh

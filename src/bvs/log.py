@@ -99,9 +99,14 @@ def configure(config: Config | None = None, stream=None) -> logging.Logger:
     get = (lambda k, t, d: config.get("bvs", k, t, d)) if config is not None else (
         lambda k, t, d: d)
     if not get("logSystem", bool, True):
-        logging.disable(logging.CRITICAL)
+        # Off for the bvs tree only, not for the host program: every bvs logger
+        # inherits a level above CRITICAL, so a call costs one cached level check.
+        root.setLevel(logging.CRITICAL + 10)
+        root.propagate = False
+        null = logging.NullHandler()  # keeps logging's last-resort handler quiet
+        setattr(null, _BVS_MARK, True)
+        root.addHandler(null)
         return root
-    logging.disable(logging.NOTSET)
     verbosity = get("logVerbosity", int, 2)
     cap = _Cap(to_std_level(verbosity))
     root.setLevel(to_std_level(verbosity))
@@ -116,17 +121,23 @@ def configure(config: Config | None = None, stream=None) -> logging.Logger:
     target = get("logFile", str, "")
     if target:
         mode = "a" if target.startswith("+") else "w"
-        fh = logging.FileHandler(target.lstrip("+"), mode=mode, encoding="utf-8")
+        try:
+            fh = logging.FileHandler(target.lstrip("+"), mode=mode, encoding="utf-8")
+        except OSError as exc:
+            from .errors import ConfigError
+
+            e = config.entry("bvs", "logFile") if config is not None else None
+            where = f"{e.where}: " if e is not None else ""
+            raise ConfigError(f"{where}logFile {target!r} cannot be opened: {exc}") from exc
         fh.setFormatter(BVSFormatter(False))
         fh.addFilter(cap)
         setattr(fh, _BVS_MARK, True)
         root.addHandler(fh)
     if config is not None:
-        for name, entry in config.section("logger").items():
+        for name in config.section("logger"):
             level = config.get("logger", name, int)
             lg = root if name == ROOT else logging.getLogger(f"{ROOT}.{name}")
             lg.setLevel(to_std_level(min(level, verbosity)))
-            del entry
     return root
 
 

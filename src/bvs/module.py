@@ -22,6 +22,7 @@ Example
 
 from __future__ import annotations
 
+import copy
 import logging
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
@@ -164,8 +165,8 @@ class Module:
             if opt.attr in self.__dict__:
                 continue
             entry = section.get(opt.name.lower())
-            if entry is None:
-                self.__dict__[opt.attr] = opt.default
+            if entry is None:  # a copy: instances must not share a mutable default
+                self.__dict__[opt.attr] = copy.copy(opt.default)
             else:
                 what = f"{entry.where}: option {self.section}.{opt.name} of module {self.id!r}"
                 self.__dict__[opt.attr] = opt.convert(entry.value, what)

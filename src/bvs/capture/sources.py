@@ -194,12 +194,17 @@ class VideoSource(_CaptureSource):
 
     def open(self) -> None:
         for f in self.files:
+            problem = ""
             if "://" not in f and not os.path.isfile(f):
-                raise BVSError(f"video file not found: {f}")
-            cap = cv2.VideoCapture(f)
-            if not cap.isOpened():
-                raise BVSError(f"cannot open video file: {f}")
-            self.caps.append(cap)
+                problem = f"video file not found: {f}"
+            else:
+                cap = cv2.VideoCapture(f)
+                if cap.isOpened():
+                    self.caps.append(cap)
+                    continue
+                problem = f"cannot open video file: {f}"
+            self.close()  # release the files already opened
+            raise BVSError(problem)
         self.counter = 0
 
     @property

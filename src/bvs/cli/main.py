@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         logging.basicConfig(level=logging.INFO, format="[%(levelname).1s|%(name)s] %(message)s")
     try:
         return int(args.func(args) or 0)
-    except BVSError as exc:
+    except (BVSError, OSError) as exc:  # user errors and unusable files/ports: one line
         print(f"bvs {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

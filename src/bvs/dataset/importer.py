@@ -33,6 +33,8 @@ def import_videos(left_video: layout.PathLike, right_video: layout.PathLike,
     caps = [cv2.VideoCapture(os.fspath(p)) for p in (left_video, right_video)]
     for cap, p in zip(caps, (left_video, right_video), strict=True):
         if not cap.isOpened():
+            for c in caps:
+                c.release()
             raise DatasetError(f"{p}: cannot open video")
     counts = [int(c.get(cv2.CAP_PROP_FRAME_COUNT)) for c in caps]
     total = min(counts) if min(counts) > 0 else None
@@ -72,7 +74,8 @@ def import_videos(left_video: layout.PathLike, right_video: layout.PathLike,
         from .reader import read_video_list
 
         if name not in read_video_list(listed):
-            with open(listed, "a") as f:
-                f.write(f"{name}\n")
+            text = listed.read_text()
+            with open(listed, "a") as f:  # never glue the name onto an unterminated line
+                f.write(("" if not text or text.endswith("\n") else "\n") + f"{name}\n")
     log.info("wrote %d frame pairs to %s", n, Path(out, layout.IMG, name))
     return n

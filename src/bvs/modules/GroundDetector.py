@@ -50,8 +50,8 @@ class GroundDetector(bvs.Module):
         self.result = r
         # mask, score and angles are cheap (< 1 ms at 1028x768); the picture only on demand
         self.outMask.send(r.mask.astype(np.uint8) * 255)
-        self.outScore.send(r.score.astype(np.float32))
-        self.outAngles.send(r.theta.copy())
+        self.outScore.send(r.score.astype(np.float32, copy=False))
+        self.outAngles.send(r.theta)  # the result is frozen: no copy needed
         if self.out1.active:
             image = self.inImage.peek() if self.inImage.connected else None
             self.out1.send(ground.render(r, d, image))

@@ -29,6 +29,7 @@ import numpy as np
 import bvs
 from bvs import elas
 from bvs.errors import BVSError
+from bvs.stereo import to_gray
 
 PRESETS = ("thesis", "robotics", "middlebury")
 
@@ -38,22 +39,6 @@ def _elas(kind, doc: str) -> bvs.Option:
     return bvs.Option(kind, None, f"{doc} (unset: the preset's value)")
 
 
-def to_gray8(img: np.ndarray, what: str) -> np.ndarray:
-    """A 2-D uint8 view of a grey, BGR or BGRA image."""
-    if img.ndim == 3 and img.shape[2] == 1:
-        img = img[:, :, 0]
-    elif img.ndim == 3 and img.shape[2] in (3, 4):
-        img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
-    elif img.ndim != 2:
-        raise BVSError(f"{what}: expected a grey or colour image, got shape {img.shape}")
-    if img.dtype != np.uint8:
-        if img.dtype == np.uint16:
-            img = (img >> 8).astype(np.uint8)
-        elif np.issubdtype(img.dtype, np.floating) and img.size and float(img.max()) <= 1.0:
-            img = np.clip(img * 255.0 + 0.5, 0, 255).astype(np.uint8)
-        else:
-            img = np.clip(img, 0, 255).astype(np.uint8)
-    return np.ascontiguousarray(img)
 
 
 class StereoELAS(bvs.Module):
@@ -128,8 +113,8 @@ class StereoELAS(bvs.Module):
     def compute(self, left: np.ndarray, right: np.ndarray,
                 want_right: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
         """Disparity maps of one pair, with the module's geometry options applied."""
-        left = to_gray8(np.asarray(left), f"module {self.id!r}: input inL")
-        right = to_gray8(np.asarray(right), f"module {self.id!r}: input inR")
+        left = to_gray(np.asarray(left), f"module {self.id!r}: input inL")
+        right = to_gray(np.asarray(right), f"module {self.id!r}: input inR")
         if left.shape != right.shape:
             raise BVSError(f"module {self.id!r}: inL {left.shape} and inR {right.shape} differ "
                            "in size")

@@ -25,6 +25,10 @@ commands:
   quit | q                    stop and tear down (EOF also quits)"""
 
 
+# Commands whose argument is config text (quotes and spaces significant).
+RAW_ARGUMENT = frozenset({"set", "load"})
+
+
 class Shell:
     """Interpret shell command lines against a :class:`BVS` system.
 
@@ -58,10 +62,15 @@ class Shell:
         return sorted(self._table)
 
     def execute(self, line: str) -> str:
-        try:
-            words = shlex.split(line)
-        except ValueError as exc:
-            return f"error: {exc}"
+        name, _, rest = line.strip().partition(" ")
+        if name.lower() in RAW_ARGUMENT:
+            # The config syntax keeps quoted text exactly: hand it over unsplit.
+            words = [name, rest.strip()] if rest.strip() else [name]
+        else:
+            try:
+                words = shlex.split(line)
+            except ValueError as exc:
+                return f"error: {exc}"
         if not words:
             words = ["step"]
         fn = self._table.get(words[0].lower())

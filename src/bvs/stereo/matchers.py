@@ -61,16 +61,28 @@ def cuda_available() -> bool:
         return False
 
 
-def to_gray(img: np.ndarray) -> np.ndarray:
-    """Return an 8-bit single-channel image (BGR(A) -> grey with ``cv2.cvtColor``)."""
+def to_gray(img: np.ndarray, what: str = "image") -> np.ndarray:
+    """Return a 2-D uint8 image from a grey, BGR or BGRA one.
+
+    16-bit images keep their top 8 bits, floats in [0, 1] are scaled by 255, other
+    values are clipped to [0, 255]. ``what`` names the image in the error raised for
+    any other shape.
+    """
     img = np.asarray(img)
     if img.ndim == 3 and img.shape[2] == 1:
         img = img[:, :, 0]
-    if img.ndim == 3:
+    elif img.ndim == 3 and img.shape[2] in (3, 4):
         code = cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY
         img = cv2.cvtColor(img, code)
+    elif img.ndim != 2:
+        raise BVSError(f"{what}: expected a grey or colour image, got shape {img.shape}")
     if img.dtype != np.uint8:
-        img = np.clip(img, 0, 255).astype(np.uint8)
+        if img.dtype == np.uint16:
+            img = (img >> 8).astype(np.uint8)
+        elif np.issubdtype(img.dtype, np.floating) and img.size and float(img.max()) <= 1.0:
+            img = np.clip(img * 255.0 + 0.5, 0, 255).astype(np.uint8)
+        else:
+            img = np.clip(img, 0, 255).astype(np.uint8)
     return np.ascontiguousarray(img)
 
 

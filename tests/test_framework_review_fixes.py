@@ -1,0 +1,102 @@
+"""Regression tests for defects found in review: each failed before its fix."""
+
+from __future__ import annotations
+
+import logging
+import textwrap
+
+import numpy as np
+import pytest
+from test_framework_helpers import system, write_conf  # noqa: F401  (fixture module)
+
+import bvs
+from bvs.cli.main import main
+from bvs.shell import Shell
+from bvs.stereo import to_gray
+
+
+def test_a_module_that_cannot_connect_is_unloaded_not_left_half_wired(tmp_path):
+    with system(tmp_path, "modules = s(Src)\n") as s:
+        s.load_module("x(Twice).inValue(nope.out)")  # deferred: nothing has run yet
+        with pytest.raises(bvs.ConnectError, match="nope"):
+            s.step(1)
+        assert "x" not in s.modules and "x" not in s.info.modules
+        assert s.step(2) == 2
+
+
+def test_setup_failure_still_calls_teardown(tmp_path):
+    (tmp_path / "mods").mkdir()
+    (tmp_path / "mods" / "Fragile.py").write_text(textwrap.dedent(f'''
+        import bvs
+        class Fragile(bvs.Module):
+            def setup(self):
+                raise RuntimeError("no device")
+            def teardown(self):
+                open({str(tmp_path / "torn")!r}, "w").close()
+            def execute(self):
+                pass
+    '''))
+    conf = tmp_path / "f.conf"
+    conf.write_text("[bvs]\nmodulePath = mods\nmodules = f(Fragile)\n")
+    with pytest.raises(bvs.BVSError, match="setup failed: RuntimeError: no device"):
+        bvs.BVS(config=conf, log=False)
+    assert (tmp_path / "torn").exists()
+
+
+def test_list_option_defaults_are_not_shared_between_instances():
+    class Lister(bvs.Module):
+        names = bvs.Option(list[str], [], "names")
+
+    a, b = Lister("a"), Lister("b")
+    a.names.append("x")
+    assert b.names == [] and Lister.names.default == []
+
+
+def test_unusable_log_file_is_a_config_error_with_its_location(tmp_path):
+    conf = tmp_path / "l.conf"
+    conf.write_text(f"[bvs]\nlogFile = {tmp_path / 'missing' / 'x.log'}\n")
+    with pytest.raises(bvs.ConfigError, match=r"l\.conf:2: logFile"):
+        bvs.BVS(config=conf)
+
+
+def test_log_system_off_leaves_the_host_programs_logging_alone(tmp_path, caplog):
+    conf = tmp_path / "o.conf"
+    conf.write_text("[bvs]\nlogSystem = off\n")
+    with bvs.BVS(config=conf):
+        with caplog.at_level(logging.WARNING, logger="host"):
+            logging.getLogger("host").warning("still here")
+    assert "still here" in caplog.text
+    assert not logging.getLogger("bvs.anything").isEnabledFor(logging.CRITICAL)
+
+
+def test_os_errors_in_commands_are_one_line_errors(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    rc = main(["new-module", "Thing", "--dir", str(blocker / "sub")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bvs new-module: error:") and "Traceback" not in err
+
+
+def test_shell_set_keeps_quoted_text_exactly(tmp_path):
+    conf = tmp_path / "p.conf"
+    conf.write_text("[bvs]\nmodules = print(Printer)\n")
+    with bvs.BVS(config=conf, log=False) as s:
+        out = Shell(s).execute('set print.prefix="a,  b "')
+        assert "print" in out
+        assert s.module("print").prefix == "a,  b "
+
+
+def test_unloaded_modules_and_pools_leave_the_statistics(tmp_path):
+    with system(tmp_path, "modules = s(Src)\nmodules += +r(Rec).in(s.out)\n") as s:
+        s.step(2)
+        assert "r" in s.info.pools
+        s.unload_module("r")
+        assert "r" not in s.info.modules and "r" not in s.info.pools
+
+
+def test_to_gray_keeps_the_top_bits_of_16_bit_images():
+    img = np.array([[0, 256, 65535]], np.uint16)
+    assert to_gray(img).tolist() == [[0, 1, 255]]
+    with pytest.raises(bvs.BVSError, match="left: expected a grey or colour image"):
+        to_gray(np.zeros((2, 2, 2, 2), np.uint8), "left")
