@@ -100,3 +100,11 @@ def test_to_gray_keeps_the_top_bits_of_16_bit_images():
     assert to_gray(img).tolist() == [[0, 1, 255]]
     with pytest.raises(bvs.BVSError, match="left: expected a grey or colour image"):
         to_gray(np.zeros((2, 2, 2, 2), np.uint8), "left")
+
+
+def test_a_stop_requested_before_the_run_starts_is_kept(tmp_path):
+    with system(tmp_path, "modules = s(Src)\n") as s:
+        s.request_stop()  # e.g. SIGTERM right after start-up
+        assert s.run(rounds=5) == 0
+        assert s.step(3) == 0
+

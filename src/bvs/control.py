@@ -76,6 +76,7 @@ class Control:
         self._go_round = -1          # highest round number pool threads may start
         self._budget = 0             # rounds left in the current run (-1: unbounded)
         self._pause = False
+        self.stop_requested = False  # a signal's stop: unlike pause, no drive() clears it
         self._terminating = False
         self._shutdown_drain: int | None = None
         self.stopped = False         # set when a SHUTDOWN drain finished
@@ -271,7 +272,7 @@ class Control:
                 self.refresh_data_flow()
             if self._budget > 0:
                 self._budget -= 1
-            cont = self._budget != 0 and not self._pause
+            cont = self._budget != 0 and not self._pause and not self.stop_requested
             if self._shutdown_drain is not None:
                 self._shutdown_drain -= 1
                 if self._shutdown_drain <= 0:
@@ -298,7 +299,7 @@ class Control:
         Returns the number of rounds run.
         """
         with self._drive_lock:
-            if self.stopped or self._terminating or rounds == 0:
+            if self.stopped or self._terminating or self.stop_requested or rounds == 0:
                 return 0
             self._apply_pending_now()
             self._pause = False

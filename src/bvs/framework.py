@@ -374,8 +374,11 @@ class BVS:
         return self.control.stopped
 
     def request_stop(self) -> None:
-        """Ask a running system to stop after the current round (signal-safe)."""
-        self.control.pause()
+        """Stop after the current round, and run no more rounds (signal-safe).
+
+        Unlike :meth:`pause`, a request made just before a run starts is not lost.
+        """
+        self.control.stop_requested = True
 
     def quit(self) -> None:
         """Stop, end the pool threads and tear every module down (once)."""

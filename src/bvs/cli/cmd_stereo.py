@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from ..errors import BVSError
+from ..ground.visualise import colour_disparity
 
 METHODS = ("elas", "sgbm", "sgbm3way", "bm")
 
@@ -70,18 +71,6 @@ def _read(path: str, what: str, grey: bool) -> np.ndarray:
     return img
 
 
-def colorize(disp: np.ndarray, dmax: float | None = None) -> np.ndarray:
-    """BGR picture of a disparity map: jet colour map, invalid pixels black."""
-    import cv2
-
-    valid = disp >= 0
-    top = dmax if dmax else (float(disp[valid].max()) if valid.any() else 1.0)
-    scaled = np.clip(disp / max(top, 1e-6) * 255.0, 0, 255).astype(np.uint8)
-    img = cv2.applyColorMap(scaled, cv2.COLORMAP_JET)
-    img[~valid] = 0
-    return img
-
-
 def _run(args: argparse.Namespace) -> int:
     import cv2
 
@@ -119,7 +108,7 @@ def _run(args: argparse.Namespace) -> int:
     ms = (time.perf_counter() - t0) * 1e3
     if ext == ".npz":
         np.savez_compressed(out, D1=d1.astype(np.float32), D2=d2.astype(np.float32))
-    elif not cv2.imwrite(out, colorize(d1, dmax)):
+    elif not cv2.imwrite(out, colour_disparity(d1, dmax)):
         raise BVSError(f"-o {out!r}: cannot write the PNG")
     h, w = left.shape[:2]
     print(f"{label}: {w}x{h} in {ms:.0f} ms, density {100 * float((d1 >= 0).mean()):.1f} % "

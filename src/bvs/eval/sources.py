@@ -21,19 +21,9 @@ def _elas(left: np.ndarray, right: np.ndarray, params: dict[str, Any]) -> np.nda
 
 
 def _sgbm(left: np.ndarray, right: np.ndarray, params: dict[str, Any]) -> np.ndarray:
-    try:
-        from .. import stereo
-    except ImportError:  # pragma: no cover - bvs.stereo ships with bvs; kept for safety
-        stereo = None
-    if stereo is not None and hasattr(stereo, "match"):
-        return stereo.match(left, right, algorithm="sgbm3way", **params)
-    import cv2  # pragma: no cover
+    from .. import stereo
 
-    p = {"minDisparity": 0, "numDisparities": 128, "blockSize": 5, **params}
-    m = cv2.StereoSGBM_create(**p, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
-    d = m.compute(left, right).astype(np.float32) / 16.0
-    d[d < p["minDisparity"]] = -10.0
-    return d
+    return stereo.match(left, right, algorithm="sgbm3way", **params)
 
 
 def disparity_for(ds: Dataset, video: str, frame: int, stereo: str,

@@ -38,11 +38,12 @@ def prediction_classes(prediction: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return out
 
 
-def colour_disparity(disparity: np.ndarray) -> np.ndarray:
-    """Colour-mapped disparity (BGR uint8), invalid pixels black."""
+def colour_disparity(disparity: np.ndarray, dmax: float | None = None) -> np.ndarray:
+    """Colour-mapped disparity (BGR uint8, jet from 0 to ``dmax``, default the
+    largest valid value), invalid pixels black."""
     d = np.asarray(disparity, dtype=np.float32)
     valid = (d >= 0) & np.isfinite(d)
-    top = float(d[valid].max()) if valid.any() else 1.0
+    top = dmax if dmax else (float(d[valid].max()) if valid.any() else 1.0)
     scaled = np.zeros(d.shape, np.uint8)
     scaled[valid] = np.clip(d[valid] * (255.0 / max(top, 1e-6)), 0, 255).astype(np.uint8)
     out = cv2.applyColorMap(scaled, cv2.COLORMAP_JET)

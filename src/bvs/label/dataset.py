@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..dataset import Dataset, layout
+from ..dataset import Dataset, layout, png_size
 from ..errors import BVSError
 
 
@@ -90,11 +89,9 @@ def polygons_path(root: Path, f: Frame) -> Path:
 
 def image_size(path: Path) -> tuple[int, int]:
     """``(H, W)`` of a PNG from its IHDR chunk (falls back to decoding the image)."""
-    with open(path, "rb") as fh:
-        head = fh.read(24)
-    if len(head) == 24 and head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
-        w, h = struct.unpack(">II", head[16:24])
-        return int(h), int(w)
+    size = png_size(path)
+    if size is not None:
+        return size
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise BVSError(f"{path}: cannot read image")

@@ -24,6 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..dataset import layout
 from ..errors import BVSError
 from .camera import Rig
 from .frame import SUPERSAMPLE, _rig, render_frame
@@ -75,9 +76,7 @@ def disparity_png(d: np.ndarray) -> np.ndarray:
     >>> disparity_png(np.array([[0.0, 1.5, 300.0]])).tolist()
     [[0, 384, 65535]]
     """
-    v = np.rint(np.asarray(d, np.float64) * 256.0)
-    v[~(np.asarray(d) > 0)] = 0
-    return np.clip(v, 0, 65535).astype(np.uint16)
+    return layout.encode_gt_disparity(d)
 
 
 def _imwrite(path: Path, img: np.ndarray) -> None:
@@ -168,8 +167,8 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     rig = _rig(float(scale), bool(raw))
-    write_calibration(out / "calib.yml", rig)
-    (out / "videos.txt").write_text("".join(f"{n}\n" for n in names))
+    write_calibration(layout.calib_path(out), rig)
+    layout.write_videos(out, names)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -179,21 +178,20 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
     pending = None
     try:
         for name in names:
-            img = out / "img" / name
-            sec = out / "meta" / "section" / name
-            gtd = out / "meta" / "gt_disparity" / name
-            for d in (img, sec, gtd):
+            folders = [path(out, name, 0).parent for path in
+                       (layout.left_path, layout.label_path, layout.gt_disparity_path)]
+            for d in folders:
                 d.mkdir(parents=True, exist_ok=True)
                 for stale in d.glob("frame_[0-9][0-9][0-9][0-9][0-9]*.png"):
                     stale.unlink()  # frames of an earlier, longer run would mix in
             for k in range(counts[name]):
                 f = render_frame(name, k, scale=scale, seed=seed, raw=raw,
                                  supersample=int(supersample))
-                files = [(img / f"frame_{k:05d}.png", f.left),
-                         (img / f"frame_{k:05d}R.png", f.right),
-                         (gtd / f"frame_{k:05d}.png", disparity_png(f.disparity))]
+                files = [(layout.left_path(out, name, k), f.left),
+                         (layout.right_path(out, name, k), f.right),
+                         (layout.gt_disparity_path(out, name, k), disparity_png(f.disparity))]
                 if k >= label_start and (k - label_start) % label_step == 0:
-                    files.append((sec / f"frame_{k:05d}.png", f.label))
+                    files.append((layout.label_path(out, name, k), f.label))
                 if pending is not None:
                     pending.result()
                 pending = pool.submit(_write_all, files)
