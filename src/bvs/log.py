@@ -6,8 +6,9 @@ reads ``[level|name] message``. Each module logs through ``logging.getLogger
 ("bvs.<id>")``. The stdlib handlers lock around each record, so lines from
 different threads never interleave.
 
-Config (section ``[bvs]``): ``logSystem`` (off disables all logging; a disabled
-call then costs one integer compare), ``logVerbosity`` (global cap),
+Config (section ``[bvs]``): ``logSystem`` (off disables the ``bvs`` loggers, not the
+host program's; a disabled call then costs one cached level check), ``logVerbosity``
+(global cap),
 ``logConsole`` (on), ``logFile`` (a path; ``+path`` appends), ``logColors``.
 Section ``[logger]``: ``NAME = LEVEL`` per logger (a module id, or ``bvs``).
 """
