@@ -198,13 +198,17 @@ NOTES = """Notes:
   Qhull (scipy.spatial.Delaunay, serial, ~40 ms on aloe) is now the largest stage and
   limits the 1 -> 2 thread speedup.
 - Parity: 19 of the 20 maps pass all limits, every ROBOTICS one among them. The one
-  miss is urban2 MIDDLEBURY D1 (agreement ~98.8 %, within 3 px ~99.3 %): the rows next
-  to the descriptor border (v = 3, 4, H-5, H-4) inside the corner triangles, where the
-  reference leaves whole rows invalid for the column pass to fill and we keep some
-  matches; about the size of the effect of another valid Delaunay triangulation of the
-  collinear top/bottom support rows (issue: up to 0.46 %). It is xfail (strict) in
-  tests/test_elas_parity.py. Motorcycle bad-2.0: 0.187 ROBOTICS (ref 0.186), 0.094
-  MIDDLEBURY (ref 0.095)."""
+  miss is urban2 MIDDLEBURY D1 (agreement 98.81 %, within 3 px 99.27 %). 45 % of its
+  misses are in the rows next to the descriptor border (v = 3, 4, H-5, H-4), inside
+  the corner triangles: there the reference fills long runs with the column pass, and
+  our row pass fills them from the few matches we keep. Much of the rest is in the
+  occluded left border strip. It is xfail (strict) in tests/test_elas_parity.py.
+  Re-checked on 2026-12-12 against about 30 hypotheses (Qhull options and tie-breaking,
+  corner sets and disparities, vertical-slope and grid rules for the corner triangles,
+  ties, Sobel border, gap-interpolation and median variants, speckle/texture
+  thresholds, forced-invalid border rows), each run on all four pairs. None holds on
+  every pair, so none was adopted; the list and the figures are in docs/elas.md.
+  Motorcycle bad-2.0: 0.187 ROBOTICS (ref 0.186), 0.094 MIDDLEBURY (ref 0.095)."""
 
 
 def main() -> int:
