@@ -108,3 +108,13 @@ def test_a_stop_requested_before_the_run_starts_is_kept(tmp_path):
         assert s.run(rounds=5) == 0
         assert s.step(3) == 0
 
+
+
+def test_blocking_run_while_running_in_the_background_is_refused(tmp_path):
+    with system(tmp_path, "modules = s(Src)\n") as s:
+        s.run(block=False)
+        try:
+            with pytest.raises(bvs.BVSError, match="already running"):
+                s.run(rounds=1)
+        finally:
+            s.pause()

@@ -342,10 +342,12 @@ class BVS:
         """
         self._ready()
         n = -1 if rounds is None else rounds
+        if self.running:
+            if block:
+                raise BVSError("the system is already running; pause it first")
+            return None
         if block:
             return self.control.drive(n)
-        if self._thread is not None and self._thread.is_alive():
-            return None
         self._thread = threading.Thread(target=self.control.drive, args=(n,),
                                         name="bvs-main", daemon=True)
         self._thread.start()

@@ -28,17 +28,13 @@ def run(args) -> int:
     try:
         if args.no_shell:
             return _headless(system, args.rounds)
-        from ..shell.repl import run_shell
+        from ..shell.repl import request_exit, run_shell
 
         def terminate(signum, frame):
-            from prompt_toolkit.application.current import get_app_or_none
-
-            app = get_app_or_none()
-            if app is not None and app.is_running and app.loop is not None:
-                # End the prompt as EOF would (the loop must be woken, hence threadsafe).
-                app.loop.call_soon_threadsafe(lambda: app.exit(exception=EOFError()))
-                return
-            raise _Terminated  # piped commands: unwinds to system.quit(), teardown runs
+            # The interactive prompt ends as on EOF; raising inside prompt_toolkit's
+            # event loop would leave it half built.
+            if not request_exit():
+                raise _Terminated  # piped commands: unwinds to system.quit(), teardown runs
 
         old = signal.signal(signal.SIGTERM, terminate)
         try:

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
+import time
 
 from ..framework import BVS
 from .commands import Shell
@@ -57,6 +59,35 @@ def run_shell(system: BVS, stdin=None, stdout=None) -> None:
                 break
 
 
+# The interactive session, so that a signal handler can end its prompt.
+_session = None
+_exit_requested = threading.Event()
+
+
+def request_exit() -> bool:
+    """End the interactive shell as EOF would (safe from a signal handler).
+
+    Returns False when no interactive prompt is in use (piped commands). The
+    prompt may be between two reads when the signal lands, so a helper thread
+    waits for it to be running before asking it to exit.
+    """
+    session = _session
+    if session is None:
+        return False
+    _exit_requested.set()
+
+    def close_prompt() -> None:
+        app = session.app
+        for _ in range(500):  # up to 5 s
+            if app.is_running and app.loop is not None:
+                app.loop.call_soon_threadsafe(lambda: app.exit(exception=EOFError()))
+                return
+            time.sleep(0.01)
+
+    threading.Thread(target=close_prompt, name="bvs-shell-exit", daemon=True).start()
+    return True
+
+
 def _run_prompt_toolkit(shell: Shell) -> None:
     from prompt_toolkit import PromptSession
     from prompt_toolkit.history import FileHistory, InMemoryHistory
@@ -68,9 +99,11 @@ def _run_prompt_toolkit(shell: Shell) -> None:
     except OSError:
         history = InMemoryHistory()
     session = PromptSession(history=history, completer=_completer(shell))
+    global _session
+    _session = session
     print("BVS shell: 'help' lists the commands; an empty line steps one round.")
     with patch_stdout(raw=True):
-        while not shell.done:
+        while not shell.done and not _exit_requested.is_set():
             try:
                 line = session.prompt("bvs> ")
             except EOFError:
