@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from .. import ground
+from ..config import TRUE_WORDS
 from ..dataset import Dataset, DatasetError, require
 from .aggregate import aggregate, json_safe
 from .frame import FrameResult, Settings, evaluate_frame
@@ -33,11 +34,16 @@ GROUND_NAMES = {
 }
 
 
+#: The boolean words of the config syntax (thesis figure 3.2) and their opposites.
+FALSE_WORDS = frozenset({"false", "False", "FALSE", "off", "Off", "OFF", "no", "No", "NO"})
+
+
 def _literal(text: str) -> Any:
-    low = text.strip().lower()
-    if low in ("true", "on", "yes"):
+    """A ``--set`` value as bool (the config's words), int, float or text."""
+    word = text.strip()
+    if word in TRUE_WORDS and not word.isdigit():
         return True
-    if low in ("false", "off", "no"):
+    if word in FALSE_WORDS:
         return False
     for conv in (int, float):
         try:
