@@ -26,10 +26,12 @@ from typing import Any
 
 import numpy as np
 
+from .declaration import Declaration
+
 _ndarray = np.ndarray
 
 
-class _ConnectorDecl:
+class _ConnectorDecl(Declaration):
     """Class-level declaration; instances get a port under the same attribute."""
 
     direction = ""
@@ -39,11 +41,6 @@ class _ConnectorDecl:
         self.name = name
         self.doc = doc
         self.attr: str | None = None
-
-    def __set_name__(self, owner: type, attr: str) -> None:
-        self.attr = attr
-        if self.name is None:
-            self.name = attr
 
     def __get__(self, instance: Any, owner: type | None = None) -> Any:
         # Only reached for class access (instances shadow it with their port).

@@ -5,9 +5,10 @@ from __future__ import annotations
 from typing import Any
 
 from .config import convert
+from .declaration import Declaration
 
 
-class Option:
+class Option(Declaration):
     """Declare a module option: ``blockSize = Option(int, 32, "block edge in pixels")``.
 
     The option is read from the module's config section (case-insensitive key
@@ -38,11 +39,6 @@ class Option:
         self.choices = tuple(choices) if choices is not None else None
         self.mutable = mutable
         self.attr: str | None = None
-
-    def __set_name__(self, owner: type, attr: str) -> None:
-        self.attr = attr
-        if self.name is None:
-            self.name = attr
 
     def __get__(self, instance: Any, owner: type | None = None) -> Any:
         # Instances hold the value in their __dict__, which shadows this
