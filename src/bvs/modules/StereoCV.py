@@ -12,7 +12,7 @@ import numpy as np
 
 import bvs
 from bvs.errors import BVSError
-from bvs.stereo import ALGORITHMS, DEFAULTS, cuda_available, make_matcher
+from bvs.stereo import ALGORITHMS, DEFAULTS, cuda_available, make_matcher, receive_pair
 
 _PARAMS = ("minDisparity", "numDisparities", "blockSize", "P1", "P2", "disp12MaxDiff",
            "preFilterCap", "uniquenessRatio", "speckleWindowSize", "speckleRange",
@@ -70,13 +70,10 @@ class StereoCV(bvs.Module):
         self._dirty = True
 
     def execute(self) -> bvs.Status:
-        left, right = self.inL.receive(), self.inR.receive()
-        if left is None and right is None:
+        pair = receive_pair(self.inL, self.inR)
+        if pair is None:
             return bvs.Status.NOINPUT
-        left = left if left is not None else self.inL.peek()
-        right = right if right is not None else self.inR.peek()
-        if left is None or right is None:
-            return bvs.Status.NOINPUT
+        left, right = pair
         if self._dirty or self.matcher is None:
             try:
                 self.matcher = self._build()

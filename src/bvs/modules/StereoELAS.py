@@ -29,7 +29,7 @@ import numpy as np
 import bvs
 from bvs import elas
 from bvs.errors import BVSError
-from bvs.stereo import to_gray
+from bvs.stereo import receive_pair, to_gray
 
 PRESETS = ("thesis", "robotics", "middlebury")
 
@@ -149,13 +149,10 @@ class StereoELAS(bvs.Module):
         return pad(d1), (pad(d2) if want_right else None)
 
     def execute(self) -> bvs.Status:
-        left, right = self.inL.receive(), self.inR.receive()
-        if left is None and right is None:
+        pair = receive_pair(self.inL, self.inR)
+        if pair is None:
             return bvs.Status.NOINPUT
-        left = left if left is not None else self.inL.peek()
-        right = right if right is not None else self.inR.peek()
-        if left is None or right is None:
-            return bvs.Status.NOINPUT
+        left, right = pair
         t0 = time.perf_counter()
         d1, d2 = self.compute(left, right, want_right=self.outR.active)
         self.last_ms = (time.perf_counter() - t0) * 1e3

@@ -17,8 +17,10 @@ from .matchers import (
     match_pair,
     to_gray,
 )
+from .pairing import receive_pair
 
 __all__ = [
     "ALGORITHMS", "CPU_ALGORITHMS", "CUDA_ALGORITHMS", "DEFAULTS", "INVALID", "Matcher",
-    "cuda_available", "make_matcher", "match", "match_pair", "to_gray",
+    "cuda_available", "make_matcher", "match", "match_pair", "receive_pair",
+    "to_gray",
 ]
