@@ -96,6 +96,15 @@ def test_cache_reuses_frames_and_gives_the_same_results(dataset, evaluated):
     assert [r.cached for r in res3["frames"]].count(False) == 1
 
 
+def test_cache_is_not_reused_after_the_code_changed(dataset, evaluated, monkeypatch):
+    import bvs.eval.frame as frame_mod
+
+    monkeypatch.setattr(frame_mod, "code_fingerprint", lambda stereo: "another version")
+    res = beval.evaluate(dataset, evaluated, stereo="gt", progress=False, plots=False,
+                         return_frames=True)
+    assert not any(r.cached for r in res["frames"])
+
+
 def test_workers_give_the_same_results(dataset, tmp_path):
     one = beval.evaluate(dataset, None, stereo="precomputed", progress=False)
     two = beval.evaluate(dataset, tmp_path / "o", stereo="precomputed", workers=2,

@@ -3,6 +3,7 @@ with an on-disk cache of the per-frame result."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -94,8 +95,25 @@ def frame_curve(score_blocks: np.ndarray, truth: np.ndarray, block_size: int
     return confusion_curve(score_blocks, pos, pix), pos, pix
 
 
-def _stamp(paths: list[Path]) -> str:
-    parts = []
+@functools.cache
+def code_fingerprint(stereo: str) -> str:
+    """Hash of the source code a cached frame result depends on, so that results made
+    by an older ELAS, detector or metric are recomputed, not reused."""
+    packages = [Path(ground.__file__).parent, Path(__file__).parent]
+    if stereo in ("elas", "sgbm"):
+        import importlib
+
+        core = importlib.import_module("bvs.elas" if stereo == "elas" else "bvs.stereo")
+        packages.append(Path(core.__file__).parent)
+    h = hashlib.sha1(stereo.encode())
+    for pkg in packages:
+        for src in sorted(pkg.glob("*.py")):
+            h.update(src.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _stamp(paths: list[Path], stereo: str = "") -> str:
+    parts = [code_fingerprint(stereo)]
     for p in paths:
         try:
             st = os.stat(p)
@@ -145,7 +163,7 @@ def evaluate_frame(root: str | os.PathLike, video: str, frame: int, settings: Se
                    cache_dir: str | os.PathLike | None = None) -> FrameResult:
     """Evaluate one labelled frame (thesis 4.3), using and filling the cache if given."""
     root = Path(root)
-    stamp = _stamp(_inputs(root, video, frame, settings.stereo))
+    stamp = _stamp(_inputs(root, video, frame, settings.stereo), settings.stereo)
     cpath = cache_path(Path(cache_dir), video, frame) if cache_dir is not None else None
     if cpath is not None and cpath.is_file():
         hit = _load_cached(cpath, stamp, video, frame)
