@@ -258,11 +258,15 @@ def test_grid_vector_collects_and_dilates():
     c = [cand[i, :counts[i]].tolist() for i in range(gw * gh)]
     assert c[4] == [9, 10, 11, 29, 30, 31]   # cell (1, 1): 3x3 dilation of both points
     assert c[5] == [29, 30, 31]
-    # the first row and the first column of cells get no candidates (their points count)
-    assert c[0] == c[1] == c[2] == c[3] == []
-    # only whole cells exist: a 59-px wide image has 2, and a point at u = 45 is dropped
+    assert c[3] == [9, 10, 11]               # the first column of cells has candidates
+    # the first row of cells gets none (its points count for the row below)
+    assert c[0] == c[1] == c[2] == []
+    # a partial column of cells at the right is a cell: a 59-px wide image has 3, and the
+    # point at u = 45 is kept; a partial row at the bottom is not: 39 px high -> 1 row
+    cand, counts, gw, gh = grid.grid_vector(pts, 59, 39, elas.Params(grid_size=20))
+    assert (gw, gh) == (3, 1) and counts.tolist() == [0, 0, 0]
     cand, counts, gw, gh = grid.grid_vector(pts, 59, 40, elas.Params(grid_size=20))
-    assert (gw, gh) == (2, 2) and cand[3, :counts[3]].tolist() == [9, 10, 11]
+    assert (gw, gh) == (3, 2) and cand[5, :counts[5]].tolist() == [29, 30, 31]
 
 
 def test_rasterize_covers_the_hull_without_its_bottom_and_right_edges():

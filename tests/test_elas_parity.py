@@ -28,7 +28,7 @@ CASES = [(pair, cfg, key) for pair in PAIRS for cfg in CONFIGS
 #: measured misses (see benchmarks/RESULTS-elas.md); xfail, not skip, so a fix shows up
 KNOWN_MISSES = {
     ("urban2", "middlebury_pol0", "D1"):
-        "agreement 98.8 %, within 3 px 99.3 % (rows 3-4, H-5, H-4)",
+        "within 3 px 99.45 % (limit 99.5; misses in rows 3-4, H-5, H-4)",
 }
 
 _cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}

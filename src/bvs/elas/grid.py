@@ -8,8 +8,8 @@ import numpy as np
 
 @nb.njit(nogil=True, cache=True)
 def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
-    gw = max(1, width // grid_size)
-    gh = max(1, height // grid_size)
+    gw = max(1, -(-width // grid_size))  # a partial column of cells at the right counts
+    gh = max(1, height // grid_size)  # a partial row at the bottom does not
     nd = dmax - dmin + 1
     have = np.zeros((gh, gw, nd), np.bool_)
     for i in range(us.shape[0]):
@@ -25,8 +25,8 @@ def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
             if dmin <= d <= dmax:
                 have[gv, gu, d - dmin] = True
     dil = np.zeros((gh, gw, nd), np.bool_)
-    for gv in range(1, gh):  # the first row and column of cells get no candidates
-        for gu in range(1, gw):
+    for gv in range(1, gh):  # the first row of cells gets no candidates
+        for gu in range(gw):
             for jv in range(max(0, gv - 1), min(gh, gv + 2)):
                 for ju in range(max(0, gu - 1), min(gw, gu + 2)):
                     for k in range(nd):
@@ -61,13 +61,15 @@ def grid_vector(points: np.ndarray, width: int, height: int, params, right: bool
     -------
     cand : (cells, K) int32 array, the candidates of cell ``gv*gw + gu`` ascending
     counts : (cells,) int32 array, how many entries of each row of ``cand`` are used
-    gw, gh : int, number of cells per row and per column. Only whole cells exist
-        (``W // grid_size`` x ``H // grid_size``): pixels in the partial cells at the right
-        and bottom border get no grid candidates, as in the reference. Nor do the cells of
-        the first row and the first column (``u < grid_size`` or ``v < grid_size``), though
-        their support points count for their neighbours (measured on the oracle: with
-        candidates there the left/top border of urban2 ROBOTICS and the MIDDLEBURY corner
-        triangles disagree).
+    gw, gh : int, number of cells per row and per column: ``ceil(W / grid_size)`` x
+        ``H // grid_size``. A partial column of cells at the right border is a cell like
+        any other, but the pixels of a partial row at the bottom get no grid candidates,
+        and nor do the cells of the first row (``v < grid_size``), though their support
+        points count for their neighbours. Measured on the oracle (all four pairs, all
+        three configurations): the first column of cells does get candidates (without
+        them the occluded left border strip of urban2 MIDDLEBURY D1 disagrees, agreement
+        98.8 % instead of 99.1 %), while candidates in the first row or the bottom partial
+        row lower every MIDDLEBURY pair.
     """
     us = points[:, 0] - (points[:, 2] if right else 0)
     return _grid(np.ascontiguousarray(us, np.int64), np.ascontiguousarray(points[:, 1], np.int64),
