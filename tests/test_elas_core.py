@@ -267,6 +267,10 @@ def test_grid_vector_collects_and_dilates():
     assert (gw, gh) == (3, 1) and counts.tolist() == [0, 0, 0]
     cand, counts, gw, gh = grid.grid_vector(pts, 59, 40, elas.Params(grid_size=20))
     assert (gw, gh) == (3, 2) and cand[5, :counts[5]].tolist() == [29, 30, 31]
+    # the points of that partial bottom row still count for the row above
+    low = np.array([[25, 45, 50]], np.int32)
+    cand, counts, gw, gh = grid.grid_vector(low, 60, 50, elas.Params(grid_size=20))
+    assert (gw, gh) == (3, 2) and cand[4, :counts[4]].tolist() == [49, 50, 51]
 
 
 def test_rasterize_covers_the_hull_without_its_bottom_and_right_edges():

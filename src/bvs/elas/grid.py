@@ -9,9 +9,10 @@ import numpy as np
 @nb.njit(nogil=True, cache=True)
 def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
     gw = max(1, -(-width // grid_size))  # a partial column of cells at the right counts
-    gh = max(1, height // grid_size)  # a partial row at the bottom does not
+    gh = max(1, height // grid_size)  # a partial row at the bottom is none ...
+    gh_points = -(-height // grid_size)  # ... but its points count for the row above
     nd = dmax - dmin + 1
-    have = np.zeros((gh, gw, nd), np.bool_)
+    have = np.zeros((gh_points, gw, nd), np.bool_)
     for i in range(us.shape[0]):
         u = us[i]
         v = vs[i]
@@ -19,7 +20,7 @@ def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
             continue
         gu = u // grid_size
         gv = v // grid_size
-        if gu >= gw or gv >= gh:
+        if gu >= gw or gv >= gh_points:
             continue
         for d in range(ds[i] - 1, ds[i] + 2):
             if dmin <= d <= dmax:
@@ -27,7 +28,7 @@ def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
     dil = np.zeros((gh, gw, nd), np.bool_)
     for gv in range(1, gh):  # the first row of cells gets no candidates
         for gu in range(gw):
-            for jv in range(max(0, gv - 1), min(gh, gv + 2)):
+            for jv in range(max(0, gv - 1), min(gh_points, gv + 2)):
                 for ju in range(max(0, gu - 1), min(gw, gu + 2)):
                     for k in range(nd):
                         if have[jv, ju, k]:
@@ -64,8 +65,8 @@ def grid_vector(points: np.ndarray, width: int, height: int, params, right: bool
     gw, gh : int, number of cells per row and per column: ``ceil(W / grid_size)`` x
         ``H // grid_size``. A partial column of cells at the right border is a cell like
         any other, but the pixels of a partial row at the bottom get no grid candidates,
-        and nor do the cells of the first row (``v < grid_size``), though their support
-        points count for their neighbours. Measured on the oracle (all four pairs, all
+        and nor do the cells of the first row (``v < grid_size``); the support points of
+        both still count for their neighbours. Measured on the oracle (all four pairs, all
         three configurations): the first column of cells does get candidates (without
         them the occluded left border strip of urban2 MIDDLEBURY D1 disagrees, agreement
         98.8 % instead of 99.1 %), while candidates in the first row or the bottom partial
