@@ -197,18 +197,12 @@ NOTES = """Notes:
 - Speed target (our/SGBM <= libelas/SGBM on every pair, numba on both cores): met.
   Qhull (scipy.spatial.Delaunay, serial, ~40 ms on aloe) is now the largest stage and
   limits the 1 -> 2 thread speedup.
-- Parity: 19 of the 20 maps pass all limits, every ROBOTICS one among them. The one
-  miss is urban2 MIDDLEBURY D1 (agreement 98.81 %, within 3 px 99.27 %). 45 % of its
-  misses are in the rows next to the descriptor border (v = 3, 4, H-5, H-4), inside
-  the corner triangles: there the reference fills long runs with the column pass, and
-  our row pass fills them from the few matches we keep. Much of the rest is in the
-  occluded left border strip. It is xfail (strict) in tests/test_elas_parity.py.
-  Re-checked on 2026-12-12 against about 30 hypotheses (Qhull options and tie-breaking,
-  corner sets and disparities, vertical-slope and grid rules for the corner triangles,
-  ties, Sobel border, gap-interpolation and median variants, speckle/texture
-  thresholds, forced-invalid border rows), each run on all four pairs. None holds on
-  every pair, so none was adopted; the list and the figures are in docs/elas.md.
-  Motorcycle bad-2.0: 0.187 ROBOTICS (ref 0.186), 0.094 MIDDLEBURY (ref 0.095)."""
+- Parity: the table above is measured by this run. A map that misses a limit is a strict
+  xfail in tests/test_elas_parity.py with its figures; the limits are not loosened.
+  The remaining misses sit in the rows next to the descriptor border (v = 3, 4, H-5,
+  H-4) inside the corner triangles. The hypotheses tried against the oracle, with their
+  figures, are listed in docs/elas.md. The motorcycle bad-2.0 figures are tested in
+  tests/test_elas_motorcycle.py."""
 
 
 def main() -> int:
