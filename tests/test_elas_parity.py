@@ -26,10 +26,7 @@ CASES = [(pair, cfg, key) for pair in PAIRS for cfg in CONFIGS
          for key in (("D1",) if cfg.endswith("pol1") else ("D1", "D2"))]
 
 #: measured misses (see benchmarks/RESULTS-elas.md); xfail, not skip, so a fix shows up
-KNOWN_MISSES = {
-    ("urban2", "middlebury_pol0", "D1"):
-        "within 3 px 99.45 % (limit 99.5; misses in rows 3-4, H-5, H-4)",
-}
+KNOWN_MISSES: dict[tuple[str, str, str], str] = {}
 
 _cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
 
