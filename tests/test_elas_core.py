@@ -412,3 +412,17 @@ def test_concurrent_calls_from_two_threads_are_deterministic():
     for d1, d2 in results:
         np.testing.assert_array_equal(d1, ref[0])
         np.testing.assert_array_equal(d2, ref[1])
+
+
+def test_gap_interpolation_leaves_runs_longer_than_max_gap():
+    # oracle fit (urban2 MIDDLEBURY): even with ipol_gap_width 5000 a run longer than
+    # MAX_GAP px stays invalid in the row pass (the column pass may fill it)
+    n = postprocess.MAX_GAP
+    d = np.full((1, n + 4), -10.0, np.float32)
+    d[0, 0] = d[0, n + 1] = 5.0            # run of n px: filled
+    d[0, n + 3] = 7.0
+    out = postprocess.interpolate_gaps(d, 5000)
+    assert (out[0, 1:n + 1] == 5.0).all()
+    long = np.full((1, n + 3), -10.0, np.float32)
+    long[0, 0] = long[0, n + 2] = 5.0      # run of n + 1 px: left alone
+    assert (postprocess.interpolate_gaps(long, 5000)[0, 1:n + 2] == -10.0).all()
