@@ -7,8 +7,8 @@ import pytest
 
 import bvs
 from bvs import elas
-from bvs.connector import InputPort, OutputPort
 from bvs.modules.StereoELAS import StereoELAS
+from bvs.testing import feed, listen
 
 
 def _pair(h=96, w=160, shift=6, seed=0):
@@ -18,18 +18,6 @@ def _pair(h=96, w=160, shift=6, seed=0):
     return np.ascontiguousarray(left[:, shift:]), np.ascontiguousarray(right[:, shift:])
 
 
-def _feed(module, name, value):
-    src = OutputPort("src")
-    module.inputs[name].source = src
-    src.send(value)
-    return src
-
-
-def _listen(module, name):
-    inp = InputPort("sink")
-    inp.source = module.outputs[name]
-    module.outputs[name].readers.append(inp)
-    return inp
 
 
 def test_standalone_matches_the_core_and_sends_outR_only_when_connected():
@@ -37,8 +25,8 @@ def test_standalone_matches_the_core_and_sends_outR_only_when_connected():
     m = StereoELAS("elas", disp_max=32)
     m.setup()
     assert m.execute() == bvs.Status.NOINPUT
-    _feed(m, "inL", left)
-    _feed(m, "inR", right)
+    feed(m, "inL", left)
+    feed(m, "inR", right)
     assert m.execute() == bvs.Status.OK
     d1, d2 = elas.match(left, right, elas.Params.thesis(), disp_max=32)
     np.testing.assert_array_equal(m.outL.value, d1)
@@ -47,9 +35,9 @@ def test_standalone_matches_the_core_and_sends_outR_only_when_connected():
     assert m.execute() == bvs.Status.NOINPUT       # no new images
 
     m2 = StereoELAS("elas2", disp_max=32)
-    _feed(m2, "inL", left)
-    _feed(m2, "inR", right)
-    sink = _listen(m2, "outR")
+    feed(m2, "inL", left)
+    feed(m2, "inR", right)
+    sink = listen(m2, "outR")
     assert m2.execute() == bvs.Status.OK
     np.testing.assert_array_equal(sink.receive(), d2)
 
@@ -57,8 +45,8 @@ def test_standalone_matches_the_core_and_sends_outR_only_when_connected():
 def test_colour_input_is_converted():
     left, right = _pair(seed=1)
     m = StereoELAS("elas", preset="robotics", disp_max=32)
-    _feed(m, "inL", np.dstack([left] * 3))
-    _feed(m, "inR", np.dstack([right] * 3))
+    feed(m, "inL", np.dstack([left] * 3))
+    feed(m, "inR", np.dstack([right] * 3))
     m.execute()
     np.testing.assert_array_equal(m.outL.value, elas.match(left, right, "robotics",
                                                            disp_max=32)[0])
@@ -107,8 +95,8 @@ def test_scaling_factor_downscales_without_rescaling_disparities():
 
 def test_unequal_inputs_are_an_error():
     m = StereoELAS("elas")
-    _feed(m, "inL", np.zeros((40, 50), np.uint8))
-    _feed(m, "inR", np.zeros((40, 60), np.uint8))
+    feed(m, "inL", np.zeros((40, 50), np.uint8))
+    feed(m, "inR", np.zeros((40, 60), np.uint8))
     with pytest.raises(bvs.BVSError, match="differ"):
         m.execute()
 

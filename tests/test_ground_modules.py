@@ -9,24 +9,10 @@ from test_ground_scenes import add_box, ground_plane
 
 import bvs
 from bvs import ground
-from bvs.connector import InputPort, OutputPort
 from bvs.dataset import Dataset
 from bvs.modules.FlowerBoxReader import FlowerBoxReader
 from bvs.modules.GroundDetector import GroundDetector
-
-
-def _feed(module, name, value):
-    src = OutputPort("src")
-    module.inputs[name].source = src
-    src.send(value)
-    return src
-
-
-def _listen(module, name):
-    inp = InputPort("sink")
-    inp.source = module.outputs[name]
-    module.outputs[name].readers.append(inp)
-    return inp
+from bvs.testing import feed, listen
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +24,8 @@ def test_ground_detector_standalone_matches_the_core():
     d = add_box(ground_plane(pitch=0.45), 192, 320, 150, 290)
     g = GroundDetector("ground", blockSize=32, minValidFraction=0.5)
     assert g.execute() == bvs.Status.NOINPUT
-    src = _feed(g, "in", d)
-    vis = _listen(g, "out1")
+    src = feed(g, "in", d)
+    vis = listen(g, "out1")
     assert g.execute() == bvs.Status.OK
     mask = g.outMask.value
     assert mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 255}
@@ -61,7 +47,7 @@ def test_ground_detector_threshold_options():
                              ({"maxDeviationDegrees": 10.0}, False),
                              ({"maxDeviation": 0.2, "maxDeviationDegrees": 20.0}, True)):
         g = GroundDetector("g", **opts)
-        _feed(g, "in", d)
+        feed(g, "in", d)
         g.execute()
         assert bool(g.outMask.value[-1].any()) is accessible, opts
 
@@ -69,9 +55,9 @@ def test_ground_detector_threshold_options():
 def test_ground_detector_overlay_uses_the_image():
     d = ground_plane(pitch=0.45)
     g = GroundDetector("g")
-    _feed(g, "in", d)
-    _feed(g, "inImage", np.full(d.shape, 50, np.uint8))
-    vis = _listen(g, "out1")
+    feed(g, "in", d)
+    feed(g, "inImage", np.full(d.shape, 50, np.uint8))
+    vis = listen(g, "out1")
     g.execute()
     out = vis.receive()
     assert out[-5, 5, 1] > 50 and out[-5, 5, 0] < 50   # green tint over the grey image
@@ -80,8 +66,8 @@ def test_ground_detector_overlay_uses_the_image():
 def test_flower_box_reader_standalone(dataset):
     r = FlowerBoxReader("reader", directory=str(dataset), disparitySource="gt")
     r.setup()
-    disp = _listen(r, "disparity")
-    lab = _listen(r, "section")
+    disp = listen(r, "disparity")
+    lab = listen(r, "section")
     seen = []
     while (status := r.execute()) == bvs.Status.OK:
         seen.append((r.videoSequence.value, r.imgCounter.value))
@@ -97,7 +83,7 @@ def test_flower_box_reader_options(dataset):
     r = FlowerBoxReader("reader", directory=str(dataset), videoList=["alley"],
                         counterStart=35, stepSize=6)
     r.setup()
-    left = _listen(r, "imgL")
+    left = listen(r, "imgL")
     got = []
     while r.execute() == bvs.Status.OK:
         got.append(r.imgCounter.value)
