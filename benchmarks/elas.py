@@ -198,11 +198,11 @@ NOTES = """Notes:
   Qhull (scipy.spatial.Delaunay, serial, ~40 ms on aloe) is now the largest stage and
   limits the 1 -> 2 thread speedup.
 - Parity: the table above is measured by this run. A map that misses a limit is a strict
-  xfail in tests/test_elas_parity.py with its figures; the limits are not loosened.
+  xfail in tests/elas/test_parity.py with its figures; the limits are not loosened.
   The remaining misses sit in the rows next to the descriptor border (v = 3, 4, H-5,
   H-4) inside the corner triangles. The hypotheses tried against the oracle, with their
   figures, are listed in docs/elas.md. The motorcycle bad-2.0 figures are tested in
-  tests/test_elas_motorcycle.py."""
+  tests/elas/test_motorcycle.py."""
 
 
 def main() -> int:

@@ -22,12 +22,11 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-from test_ground_scenes import add_box, ground_plane  # noqa: E402
 
 from bvs import ground  # noqa: E402
 from bvs.eval.frame import frame_curve  # noqa: E402
 from bvs.eval.metrics import frame_metrics  # noqa: E402
+from bvs.testing.scenes import add_box, ground_plane  # noqa: E402
 
 
 def timeit(fn, min_time=0.5, repeats=5):

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.support.framework import reset_logging
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -28,3 +30,12 @@ def require_shared(*parts: str) -> Path:
 @pytest.fixture
 def shared():
     return require_shared
+
+
+@pytest.fixture(autouse=True)
+def reset_bvs_logging():
+    """``bvs.log.configure`` detaches the ``bvs`` tree from the root logger; undo it,
+    before and after each test, so that caplog sees the records whatever ran before."""
+    reset_logging()
+    yield
+    reset_logging()

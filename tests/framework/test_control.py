@@ -7,12 +7,12 @@ import threading
 import time
 
 import pytest
-from test_framework_helpers import reset_bvs_logging, system  # noqa: F401
 
 import bvs
 from bvs import log as bvslog
 from bvs.barrier import BarrierAborted, DynamicBarrier
 from bvs.config import Config
+from tests.support.framework import system
 
 CHAIN = ("modules = s(Src)\nmodules += {p1}t(Twice).inValue(s.out)\n"
          "modules += {p2}r(Rec).in(t.out)\n")
@@ -222,7 +222,7 @@ def test_log_system_off(tmp_path, capsys):
 
 def test_system_configures_logging_from_its_config(tmp_path):
     log_file = tmp_path / "sys.log"
-    from test_framework_helpers import write_conf
+    from tests.support.framework import write_conf
 
     conf = write_conf(tmp_path, f"logFile = {log_file}\nlogConsole = off\nlogVerbosity = 3\n"
                                 "modules = t(Twice)\n")

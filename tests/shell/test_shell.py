@@ -11,9 +11,9 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from test_framework_helpers import reset_bvs_logging, system  # noqa: F401
 
 from bvs.shell import Shell
+from tests.support.framework import system
 
 SCALER = '''
     import bvs

@@ -7,12 +7,12 @@ import json
 import cv2
 import numpy as np
 import pytest
-from test_eval_scenes import make_dataset
 
 from bvs import eval as beval
 from bvs.cli.main import main
 from bvs.dataset import DatasetError, layout
 from bvs.eval.metrics import METRIC_KEYS
+from bvs.testing.scenes import make_dataset
 
 
 @pytest.fixture(scope="module")

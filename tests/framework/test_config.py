@@ -7,7 +7,6 @@ import logging
 import os
 
 import pytest
-from test_framework_helpers import reset_bvs_logging  # noqa: F401
 
 from bvs.cli.main import main
 from bvs.config import TRUE_WORDS, Config, convert, parse_value, to_bool

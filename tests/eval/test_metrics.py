@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 from sklearn.metrics import average_precision_score, roc_auc_score
-from test_eval_scenes import scene
 
 from bvs import ground
 from bvs.errors import BVSError
@@ -27,6 +26,7 @@ from bvs.eval import (
     table_md,
 )
 from bvs.eval.metrics import resample_pr, resample_roc
+from bvs.testing.scenes import scene
 
 
 def test_hand_computed_confusion_counts():

@@ -7,12 +7,12 @@ import textwrap
 
 import numpy as np
 import pytest
-from test_framework_helpers import system, write_conf  # noqa: F401  (fixture module)
 
 import bvs
 from bvs.cli.main import main
 from bvs.shell import Shell
 from bvs.stereo import to_gray
+from tests.support.framework import system
 
 
 def test_a_module_that_cannot_connect_is_unloaded_not_left_half_wired(tmp_path):

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from .connector import InputPort, OutputPort
-from .module import Module
+from ..connector import InputPort, OutputPort
+from ..module import Module
 
 
 def feed(module: Module, input_name: str, value: Any = None) -> OutputPort:

@@ -7,7 +7,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from test_ground_scenes import INVALID, add_box, add_pole, ground_plane
 
 from bvs import ground
 from bvs.ground import (
@@ -19,6 +18,7 @@ from bvs.ground import (
     detect,
     kernel_bands,
 )
+from bvs.testing.scenes import INVALID, add_box, add_pole, ground_plane
 
 PI8 = np.pi / 8
 

@@ -8,7 +8,7 @@ from bvs.modules.CalibrationCV import CalibrationCV
 from bvs.modules.CaptureCV import CaptureCV
 from bvs.modules.StereoCV import StereoCV
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "modules.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "modules.md"
 
 
 @pytest.mark.parametrize("cls", [CaptureCV, CalibrationCV, StereoCV])

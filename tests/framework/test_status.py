@@ -5,9 +5,9 @@ from __future__ import annotations
 import logging
 
 import pytest
-from test_framework_helpers import reset_bvs_logging, system  # noqa: F401
 
 import bvs
+from tests.support.framework import system
 
 
 def stats(s, mid):

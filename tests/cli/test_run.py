@@ -10,11 +10,11 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from test_framework_helpers import reset_bvs_logging, write_conf  # noqa: F401
 
 from bvs.cli.main import main
+from tests.support.framework import write_conf
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "counter.conf"
 
 

@@ -9,11 +9,11 @@ import textwrap
 import time
 
 import pytest
-from test_framework_helpers import reset_bvs_logging, system, write_libraries  # noqa: F401
 
 import bvs
 from bvs.errors import LoaderError
 from bvs.loader import Loader
+from tests.support.framework import system, write_libraries
 
 
 def module_file(directory, name, body):
@@ -287,3 +287,9 @@ def test_hotswap_of_an_entry_point_library(tmp_path, entry_points, library):
         s.step()
         assert old != "swapped entry point"
         assert s.module("m").out.value == "swapped entry point"
+
+
+def test_helper_libraries_load(tmp_path):
+    with system(tmp_path, "modules = s(Src)\nmodules += r(Rec).in(s.out)\n") as s:
+        s.step(2)
+        assert s.module("r").seen == [(0, 1), (1, 2)]

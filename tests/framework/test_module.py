@@ -6,11 +6,11 @@ import logging
 
 import numpy as np
 import pytest
-from test_framework_helpers import reset_bvs_logging, system  # noqa: F401
 
 import bvs
 from bvs.connector import InputPort, OutputPort, types_compatible
 from bvs.errors import ConfigError, ConnectError
+from tests.support.framework import system
 
 
 def wired(tp=object):

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_eval_scenes import make_dataset
-from test_ground_scenes import add_box, ground_plane
 
 import bvs
 from bvs import ground
@@ -13,6 +11,7 @@ from bvs.dataset import Dataset
 from bvs.modules.FlowerBoxReader import FlowerBoxReader
 from bvs.modules.GroundDetector import GroundDetector
 from bvs.testing import feed, listen
+from bvs.testing.scenes import add_box, ground_plane, make_dataset
 
 
 @pytest.fixture(scope="module")

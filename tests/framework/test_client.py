@@ -6,10 +6,10 @@ import textwrap
 import time
 
 import pytest
-from test_framework_helpers import reset_bvs_logging, system, write_conf  # noqa: F401
 
 import bvs
 from bvs.config import Config
+from tests.support.framework import system, write_conf
 
 OPTS = '''
     import time

@@ -8,14 +8,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from test_framework_helpers import reset_bvs_logging  # noqa: F401
 
 from bvs.calib import PatternSpec, load_calibration, save_shot
 from bvs.calib.synthetic import demo_rig, render_stereo_shots, render_view
 from bvs.capture import VideoSink, VideoSource, read_all
 from bvs.cli.main import main
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 W, H = 640, 480
 
 

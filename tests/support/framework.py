@@ -1,17 +1,11 @@
-"""Helpers shared by the framework tests: test module libraries written to a tmp dir.
-
-Imported by the other ``test_framework*``, ``test_loader*``, ``test_shell*`` and
-``test_cli_framework*`` files; it holds no tests of its own except a check of
-its own fixtures.
-"""
+"""Helpers shared by the framework, shell and CLI tests: test module libraries written
+to a tmp dir, configs that use them, and a reset of the ``bvs`` loggers."""
 
 from __future__ import annotations
 
 import logging
 import textwrap
 from pathlib import Path
-
-import pytest
 
 import bvs
 
@@ -138,7 +132,7 @@ def system(tmp_path: Path, body: str, overrides=(), **kw) -> bvs.BVS:
     return bvs.BVS(config=write_conf(tmp_path, body), overrides=overrides, log=False, **kw)
 
 
-def _reset_logging() -> None:
+def reset_logging() -> None:
     root = logging.getLogger("bvs")
     for h in list(root.handlers):
         root.removeHandler(h)
@@ -149,18 +143,3 @@ def _reset_logging() -> None:
         if name.startswith("bvs.") and isinstance(lg, logging.Logger):
             lg.setLevel(logging.NOTSET)
     logging.disable(logging.NOTSET)
-
-
-@pytest.fixture(autouse=True)
-def reset_bvs_logging():
-    """``bvs.log.configure`` detaches the ``bvs`` tree from the root logger; undo it,
-    before and after each test, so that caplog sees the records whatever ran before."""
-    _reset_logging()
-    yield
-    _reset_logging()
-
-
-def test_helper_libraries_load(tmp_path):
-    with system(tmp_path, "modules = s(Src)\nmodules += r(Rec).in(s.out)\n") as s:
-        s.step(2)
-        assert s.module("r").seen == [(0, 1), (1, 2)]
