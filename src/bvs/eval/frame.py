@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import ground
 from ..dataset import Dataset, DatasetError, layout
+from . import cache
 from .metrics import METRIC_KEYS, Curve, confusion_curve, frame_metrics
 from .sources import disparity_for
 
@@ -135,28 +136,23 @@ def _inputs(root: Path, video: str, frame: int, stereo: str) -> list[Path]:
 
 
 def cache_path(cache_dir: Path, video: str, frame: int) -> Path:
-    return Path(cache_dir, video, f"frame_{frame:05d}.npz")
+    """The cache entry of one frame (see :mod:`bvs.eval.cache`)."""
+    return cache.entry_path(cache_dir, video, frame)
 
 
 def _load_cached(path: Path, stamp: str, video: str, frame: int) -> FrameResult | None:
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if str(z["stamp"]) != stamp:
-                return None
-            metrics = dict(zip(METRIC_KEYS, (float(x) for x in z["metrics"]), strict=True))
-            return FrameResult(video, frame, metrics, tuple(int(x) for x in z["shape"]),
-                               z["critical"], z["positives"], z["pixels"], cached=True)
-    except (OSError, KeyError, ValueError):
+    z = cache.load_entry(path, stamp, len(METRIC_KEYS))
+    if z is None:
         return None
+    metrics = dict(zip(METRIC_KEYS, (float(x) for x in z["metrics"]), strict=True))
+    return FrameResult(video, frame, metrics, tuple(int(x) for x in z["shape"]),
+                       z["critical"], z["positives"], z["pixels"], cached=True)
 
 
 def _save(path: Path, res: FrameResult, stamp: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
-    np.savez(tmp, stamp=np.array(stamp), metrics=np.array([res.metrics[k] for k in METRIC_KEYS]),
-             shape=np.array(res.shape), critical=res.critical, positives=res.positives,
-             pixels=res.pixels)
-    os.replace(tmp, path)
+    cache.save_entry(path, stamp, metrics=np.array([res.metrics[k] for k in METRIC_KEYS]),
+                     shape=np.array(res.shape), critical=res.critical,
+                     positives=res.positives, pixels=res.pixels)
 
 
 def evaluate_frame(root: str | os.PathLike, video: str, frame: int, settings: Settings,
@@ -165,7 +161,7 @@ def evaluate_frame(root: str | os.PathLike, video: str, frame: int, settings: Se
     root = Path(root)
     stamp = _stamp(_inputs(root, video, frame, settings.stereo), settings.stereo)
     cpath = cache_path(Path(cache_dir), video, frame) if cache_dir is not None else None
-    if cpath is not None and cpath.is_file():
+    if cpath is not None:
         hit = _load_cached(cpath, stamp, video, frame)
         if hit is not None:
             return hit

@@ -15,6 +15,7 @@ from .. import ground
 from ..config import TRUE_WORDS
 from ..dataset import Dataset, DatasetError, require
 from .aggregate import aggregate, json_safe
+from .cache import clean_stale
 from .frame import FrameResult, Settings, evaluate_frame
 from .metrics import METRIC_KEYS
 from .sources import SOURCES
@@ -169,6 +170,8 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     cache_dir = (out_dir / "cache" / settings.key()) if (out_dir is not None and cache) else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
+    if cache_dir is not None:
+        clean_stale(cache_dir.parent)   # temporary files of crashed runs
     jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None)
             for v, f in tasks]
     results = _run(jobs, workers, progress)
