@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 RUNTIME := $(VENV)/.installed-runtime
 TESTDEPS := $(VENV)/.installed-test
 
-.PHONY: demo test lint bench clean browser
+.PHONY: demo test lint bench clean browser speech
 
 $(RUNTIME): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,7 +26,17 @@ browser:
 	      || echo "warning: could not install chromium; browser tests will skip"; \
 	  else echo "note: chromium not installed; browser tests will skip"; fi; }
 
-test: $(TESTDEPS) browser
+# Debian's espeak-ng for the offline speech cues (bvs.guide.speech); best effort (the speech
+# tests skip with a reason when it is missing, and fail when BVS_REQUIRE_SPEECH=1).
+speech:
+	@command -v espeak-ng >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing espeak-ng (Debian package) for the offline speech cues"; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq espeak-ng >/dev/null) \
+	      || echo "warning: could not install espeak-ng; speech tests will skip"; \
+	  else echo "note: espeak-ng not installed; speech tests will skip (apt-get install espeak-ng)"; fi; }
+
+test: $(TESTDEPS) browser speech
 	$(PY) -m ruff check src tests benchmarks
 	$(PY) -m pytest
 
