@@ -18,17 +18,61 @@ another pool reads the committed slot, which the control copies from the live
 slot at the round barrier, while no pool is running. So a cross-pool reader
 always sees the value published in the previous round, whatever the thread
 timing.
+
+Time and identity: every value sent carries a :class:`Meta` -- the round it was
+sent in, a capture stamp (ns since the Unix epoch) and a per-output sequence
+number (1, 2, ...). A reader finds it on its input after ``receive()``
+(``self.inL.stamp``, ``.round``, ``.seq``, ``.meta``); it travels in the same
+slot as the value, so a cross-pool reader gets the metadata of the value it
+gets. ``send(value, stamp=t)`` sets the stamp. Without one, the stamp is passed
+on: the newest stamp among the values the module received *this round* (on any
+input), or, when it received none (a source that sets no stamp), the wall-clock
+time of the send.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import time
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from .declaration import Declaration
 
 _ndarray = np.ndarray
+_time_ns = time.time_ns
+
+
+class Meta(NamedTuple):
+    """What a value carries besides itself (see the module docstring)."""
+
+    round: int
+    """Round the value was sent in (0 when the module runs outside a system)."""
+    stamp: int
+    """Capture time in ns since the Unix epoch (set by sources, passed on by the others)."""
+    seq: int
+    """Per-output sequence number, 1 for the first value an output sent."""
+
+
+_make_meta = tuple.__new__  # Meta(...) without NamedTuple's argument parsing (hot path)
+_NO_SHARED: tuple[Any, int, Meta | None] = (None, 0, None)
+
+
+def _round_of(module: Any) -> int:
+    info = getattr(module, "info", None)
+    return info.round if info is not None else 0
+
+
+def _passed_on_stamp(module: Any, rnd: int) -> int:
+    """The newest stamp ``module`` received in round ``rnd``, else the time now."""
+    best = -1
+    inputs = getattr(module, "inputs", None)
+    if inputs:
+        for port in inputs.values():
+            meta = port.meta
+            if meta is not None and port.rx_round == rnd and meta.stamp > best:
+                best = meta.stamp
+    return best if best >= 0 else _time_ns()
 
 
 class _ConnectorDecl(Declaration):
@@ -105,7 +149,8 @@ def types_compatible(out_type: Any, in_type: Any) -> bool:
 class OutputPort:
     """The runtime side of an :class:`Output` on one module instance."""
 
-    __slots__ = ("name", "type", "module", "value", "version", "committed", "readers", "doc")
+    __slots__ = ("name", "type", "module", "value", "version", "meta", "_shared", "readers",
+                 "doc")
     direction = "output"
 
     def __init__(self, name: str, type: Any = object, module: Any = None, doc: str = "") -> None:
@@ -115,15 +160,37 @@ class OutputPort:
         self.doc = doc
         self.value: Any = None
         self.version = 0
-        self.committed: tuple[Any, int] = (None, 0)
+        self.meta: Meta | None = None
+        # the committed slot: (value, version, meta), replaced as one tuple at barrier time
+        self._shared: tuple[Any, int, Meta | None] = _NO_SHARED
         self.readers: list[InputPort] = []
 
-    def send(self, value: Any) -> None:
-        """Publish ``value`` by reference. A numpy array is made read-only first."""
+    def send(self, value: Any, stamp: int | None = None) -> None:
+        """Publish ``value`` by reference. A numpy array is made read-only first.
+
+        Parameters
+        ----------
+        value : object
+            The value; readers get this very object (no copy).
+        stamp : int, optional
+            Capture time in ns since the Unix epoch. Default: passed on from the
+            inputs received this round, else the time of this call (module docstring).
+        """
         if isinstance(value, _ndarray):
             value.flags.writeable = False
+        module = self.module
+        rnd = _round_of(module)
+        if stamp is None:
+            stamp = _passed_on_stamp(module, rnd)
+        version = self.version + 1
+        self.meta = _make_meta(Meta, (rnd, int(stamp), version))
         self.value = value
-        self.version += 1
+        self.version = version
+
+    @property
+    def stamp(self) -> int | None:
+        """Capture stamp (ns) of the last value sent, None before the first send."""
+        return None if self.meta is None else self.meta.stamp
 
     @property
     def active(self) -> bool:
@@ -132,7 +199,19 @@ class OutputPort:
 
     def commit(self) -> None:
         """Make the live value visible to readers in other pools (barrier time only)."""
-        self.committed = (self.value, self.version)
+        self._shared = (self.value, self.version, self.meta)
+
+    @property
+    def committed(self) -> tuple[Any, int]:
+        """``(value, version)`` of the committed slot."""
+        return self._shared[0], self._shared[1]
+
+    @committed.setter
+    def committed(self, slot: tuple[Any, int]) -> None:
+        # Assigning (value, version) is how the control commits; it runs at barrier
+        # time, so the live metadata is that of the live value.
+        value, version = slot
+        self._shared = (value, version, self.meta if version == self.version else None)
 
     def __repr__(self) -> str:
         owner = getattr(self.module, "id", "?")
@@ -142,7 +221,8 @@ class OutputPort:
 class InputPort:
     """The runtime side of an :class:`Input` on one module instance."""
 
-    __slots__ = ("name", "type", "module", "source", "cross_pool", "seen", "doc")
+    __slots__ = ("name", "type", "module", "source", "cross_pool", "seen", "doc", "meta",
+                 "rx_round")
     direction = "input"
 
     def __init__(self, name: str, type: Any = object, module: Any = None, doc: str = "") -> None:
@@ -153,32 +233,58 @@ class InputPort:
         self.source: OutputPort | None = None
         self.cross_pool = False
         self.seen = 0
+        self.meta: Meta | None = None   # of the value the last receive() returned
+        self.rx_round = -1              # round of that receive (for the stamp pass-on)
 
-    def _slot(self) -> tuple[Any, int]:
+    def _slot(self) -> tuple[Any, int, Meta | None]:
         src = self.source
         if src is None:
-            return None, 0
+            return _NO_SHARED
         if self.cross_pool:
-            return src.committed
-        return src.value, src.version
+            return src._shared
+        return src.value, src.version, src.meta
 
     def receive(self) -> Any:
-        """Return the newest value, or None if nothing new arrived since the last receive."""
+        """Return the newest value, or None if nothing new arrived since the last receive.
+
+        After a receive that returned a value, :attr:`meta` (and :attr:`stamp`,
+        :attr:`round`, :attr:`seq`) describe it.
+        """
         src = self.source
         if src is None:
             return None
         if self.cross_pool:
-            value, version = src.committed
+            value, version, meta = src._shared
         else:
-            value, version = src.value, src.version
+            value, version, meta = src.value, src.version, src.meta
         if version == self.seen:
             return None
         self.seen = version
+        self.meta = meta
+        self.rx_round = _round_of(self.module)
         return value
 
     def peek(self) -> Any:
         """Return the latest value even if it was received before (None if never sent)."""
         return self._slot()[0]
+
+    @property
+    def stamp(self) -> int | None:
+        """Capture stamp (ns since the Unix epoch) of the last received value."""
+        meta = self.meta
+        return None if meta is None else meta.stamp
+
+    @property
+    def round(self) -> int | None:
+        """Round in which the last received value was sent."""
+        meta = self.meta
+        return None if meta is None else meta.round
+
+    @property
+    def seq(self) -> int | None:
+        """Sequence number (per output, from 1) of the last received value."""
+        meta = self.meta
+        return None if meta is None else meta.seq
 
     @property
     def fresh(self) -> bool:
