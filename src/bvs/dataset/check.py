@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import cv2
@@ -55,6 +55,20 @@ class CheckReport:
     def ok(self) -> bool:
         return not self.problems
 
+    def to_dict(self) -> dict:
+        """The report as plain data (``bvs dataset check --json``).
+
+        Examples
+        --------
+        >>> CheckReport(Path("ds"), [VideoSummary("walk", 3, 1)], ["x: bad"]).to_dict()["ok"]
+        False
+        """
+        return {"dataset": str(self.root), "ok": self.ok,
+                "videos": [asdict(v) for v in self.videos],
+                "frames": sum(v.frames for v in self.videos),
+                "labelled": sum(v.labels for v in self.videos),
+                "problems": list(self.problems)}
+
     def format(self, max_problems: int = 50) -> str:
         lines = [f"dataset {self.root}"]
         lines.append(f"  {'video':<24} {'frames':>7} {'labels':>7} {'disp':>6} {'gt':>6}")
@@ -105,14 +119,49 @@ def check(root: layout.PathLike, stereo: str | None = None,
         raise DatasetError(f"unknown disparity source {stereo!r}; one of "
                            f"{', '.join(k for k in NEEDS if k)}")
     needs = NEEDS[stereo]
-    names = ds.videos
+    try:
+        names = ds.videos
+    except DatasetError as exc:       # e.g. videos.txt that is not UTF-8 text
+        report.problems.append(str(exc))
+        return report
     if not names:
         report.problems.append(f"{ds.root / layout.IMG}: no videos")
     for name in names:
         if max_problems is not None and len(report.problems) >= max_problems:
             break
+        bad_name = layout.video_name_problem(name)
+        if bad_name:
+            report.problems.append(f"{layout.videos_path(ds.root)}: {bad_name}")
+            report.videos.append(VideoSummary(name))
+            continue
         _check_video(ds, name, needs, stereo in (None, "elas", "sgbm"), report)
     return report
+
+
+def _image_size(path: Path) -> tuple[tuple[int, int] | None, str | None]:
+    """``(height, width)`` from the PNG header, else by decoding; or a problem."""
+    try:
+        size = png_size(path)
+        if size is not None:
+            return size, None
+    except OSError as exc:
+        return None, f"{path}: unreadable image ({exc.strerror or exc})"
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        return None, f"{path}: unreadable image (not a PNG, or damaged)"
+    return img.shape[:2], None
+
+
+def _decoded(path: Path, what: str) -> tuple[np.ndarray | None, str | None]:
+    """The whole image decoded (a truncated PNG fails here, not in its header)."""
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        return None, f"{path}: unreadable {what} (truncated or damaged)"
+    return img, None
+
+
+def _fmt_size(size: tuple[int, ...]) -> str:
+    return f"{size[1]}x{size[0]}"
 
 
 def _check_video(ds: Dataset, name: str, needs: tuple[str, ...], need_right: bool,
@@ -136,17 +185,45 @@ def _check_video(ds: Dataset, name: str, needs: tuple[str, ...], need_right: boo
     if not labels:
         problems.append(f"{root / layout.LABELS / name}: no labels for video {name!r}")
     frame_set = set(frames)
-    for f in frames if need_right else ():
+    sizes: dict[int, tuple[int, int]] = {}
+    # every frame: readable headers, left and right of one size (cheap: headers only;
+    # the labelled frames, which `bvs eval` reads, are decoded in full below)
+    for f in frames:
+        left = layout.left_path(root, name, f)
+        lsize, problem = _image_size(left)
+        if problem:
+            problems.append(problem)
+        elif lsize is not None:
+            sizes[f] = lsize
+        if not need_right:
+            continue
         right = layout.right_path(root, name, f)
         if not right.is_file():
             problems.append(f"{right}: missing right image")
+            continue
+        rsize, problem = _image_size(right)
+        if problem:
+            problems.append(problem)
+        elif lsize is not None and rsize != lsize:
+            problems.append(f"{right}: right image is {_fmt_size(rsize)} but left image "
+                            f"{left.name} is {_fmt_size(lsize)}")
     for f in labels:
         lab_path = layout.label_path(root, name, f)
         left = layout.left_path(root, name, f)
         if f not in frame_set:
             problems.append(f"{lab_path}: label without left image {left.name}")
             continue
-        size = png_size(left)
+        if f in sizes:     # header was readable: the pixels must be too
+            _, problem = _decoded(left, "left image")
+            if problem:
+                problems.append(problem)
+                sizes.pop(f)
+        right = layout.right_path(root, name, f)
+        if need_right and right.is_file():
+            _, problem = _decoded(right, "right image")
+            if problem:
+                problems.append(problem)
+        size = sizes.get(f)
         lab = cv2.imread(str(lab_path), cv2.IMREAD_UNCHANGED)
         if lab is None:
             problems.append(f"{lab_path}: unreadable label")
@@ -164,21 +241,41 @@ def _check_video(ds: Dataset, name: str, needs: tuple[str, ...], need_right: boo
                 problems.append(f"{lab_path}: label is not binary 0/255 (also has {bad})")
         gt = layout.gt_disparity_path(root, name, f)
         if gt.is_file():
-            gsize = png_size(gt)
             png = cv2.imread(str(gt), cv2.IMREAD_UNCHANGED)
-            if png is None or png.dtype != np.uint16 or png.ndim != 2:
+            if png is None:
+                problems.append(f"{gt}: unreadable ground-truth disparity (truncated or "
+                                "damaged)")
+            elif png.dtype != np.uint16 or png.ndim != 2:
                 problems.append(f"{gt}: ground-truth disparity must be a 16-bit "
                                 "single-channel PNG")
-            elif size is not None and gsize != size:
-                problems.append(f"{gt}: ground-truth disparity is {gsize[1]}x{gsize[0]}, "
-                                f"image is {size[1]}x{size[0]}")
+            elif size is not None and png.shape != size:
+                problems.append(f"{gt}: ground-truth disparity is {_fmt_size(png.shape)}, "
+                                f"image is {_fmt_size(size)}")
         if "gt_disparity" in needs and not gt.is_file():
             problems.append(f"{gt}: missing ground-truth disparity (needed by --stereo gt)")
-        if "disparity" in needs:
-            dp = layout.disparity_path(root, name, f)
-            if not dp.is_file():
-                problems.append(f"{dp}: missing precomputed disparity "
-                                "(needed by --stereo precomputed)")
+        dp = layout.disparity_path(root, name, f)
+        if "disparity" in needs and not dp.is_file():
+            problems.append(f"{dp}: missing precomputed disparity "
+                            "(needed by --stereo precomputed)")
+        elif dp.is_file() and ("disparity" in needs or not needs):
+            problem = _disparity_problem(dp, size, name, f)
+            if problem:
+                problems.append(problem)
+
+
+def _disparity_problem(path: Path, size: tuple[int, int] | None, video: str,
+                       frame: int) -> str | None:
+    where = f"(video {video!r} frame {frame})"
+    try:
+        d = layout.read_disparity(path)
+    except Exception as exc:  # noqa: BLE001 - any failure to read is the problem reported
+        return f"{path}: unreadable precomputed disparity {where}: {type(exc).__name__}"
+    if d.ndim != 2:
+        return f"{path}: precomputed disparity must be 2-D, got shape {d.shape} {where}"
+    if size is not None and d.shape != size:
+        return (f"{path}: precomputed disparity is {_fmt_size(d.shape)}, image is "
+                f"{_fmt_size(size)} {where}")
+    return None
 
 
 def require(root: layout.PathLike, stereo: str | None = None,

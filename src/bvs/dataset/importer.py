@@ -16,20 +16,59 @@ __all__ = ["import_videos"]
 log = logging.getLogger("bvs.dataset")
 
 
+def _existing_frames(out: layout.PathLike, name: str) -> list[Path]:
+    folder = Path(out, layout.IMG, name)
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir()
+                  if p.name.startswith("frame_") and p.suffix == ".png")
+
+
 def import_videos(left_video: layout.PathLike, right_video: layout.PathLike,
                   out: layout.PathLike, name: str, start: int = 0, grey: bool = False,
-                  max_frames: int | None = None, progress: bool = True) -> int:
+                  max_frames: int | None = None, progress: bool = True,
+                  force: bool = False) -> int:
     """Extract the frames of a left and a right video into ``out/img/name/``.
 
     Frames are numbered from ``start`` (``frame_%05d.png`` / ``frame_%05dR.png``), read in
     lockstep until the shorter video ends. The video name is appended to
     ``out/videos.txt`` when that file exists.
 
+    Parameters
+    ----------
+    name : str
+        The video's folder name: one plain name (no path separator, not empty, not
+        ``.``/``..``; see :func:`bvs.dataset.layout.video_name_problem`).
+    start : int
+        Number of the first frame, >= 0.
+    max_frames : int, optional
+        At most this many frame pairs (>= 1).
+    force : bool
+        Replace the images of an existing video of that name (its labels and
+        disparities under ``meta/`` are kept). Without it an existing video is an error.
+
     Returns
     -------
     int
         Number of frame pairs written.
+
+    Raises
+    ------
+    DatasetError
+        A bad name, start or max_frames, an existing video (without ``force``), or
+        videos that cannot be read.
     """
+    problem = layout.video_name_problem(name)
+    if problem:
+        raise DatasetError(f"--name: {problem}")
+    if int(start) != start or start < 0:
+        raise DatasetError(f"--start must be an integer >= 0, got {start}")
+    if max_frames is not None and (int(max_frames) != max_frames or max_frames < 1):
+        raise DatasetError(f"--max-frames must be an integer >= 1, got {max_frames}")
+    existing = _existing_frames(out, name)
+    if existing and not force:
+        raise DatasetError(f"{Path(out, layout.IMG, name)}: video {name!r} already exists "
+                           f"({len(existing)} images); use --force to replace its images")
     caps = [cv2.VideoCapture(os.fspath(p)) for p in (left_video, right_video)]
     for cap, p in zip(caps, (left_video, right_video), strict=True):
         if not cap.isOpened():
@@ -58,6 +97,9 @@ def import_videos(left_video: layout.PathLike, right_video: layout.PathLike,
             if grey:
                 left = cv2.cvtColor(left, cv2.COLOR_BGR2GRAY)
                 right = cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
+            if n == 0:
+                for stale in existing:   # --force: no image of the old video left behind
+                    stale.unlink()
             layout.write_frame(out, name, start + n, left, right)
             n += 1
             if bar is not None:
@@ -74,8 +116,9 @@ def import_videos(left_video: layout.PathLike, right_video: layout.PathLike,
         from .reader import read_video_list
 
         if name not in read_video_list(listed):
-            text = listed.read_text()
-            with open(listed, "a") as f:  # never glue the name onto an unterminated line
+            text = listed.read_text(encoding="utf-8-sig")
+            # never glue the name onto an unterminated line
+            with open(listed, "a", encoding="utf-8") as f:
                 f.write(("" if not text or text.endswith("\n") else "\n") + f"{name}\n")
     log.info("wrote %d frame pairs to %s", n, Path(out, layout.IMG, name))
     return n

@@ -36,7 +36,8 @@ __all__ = [
     "CALIB", "DISPARITIES", "FRAME_RE", "GT_DISPARITY", "IMG", "INVALID", "LABELS", "VIDEOS",
     "calib_path", "decode_gt_disparity", "disparity_path", "encode_gt_disparity",
     "gt_disparity_path", "label_path", "left_path", "read_disparity", "read_gt_disparity",
-    "read_image", "read_label", "right_path", "videos_path", "write_disparity",
+    "read_image", "read_label", "right_path", "video_name_problem", "videos_path",
+    "write_disparity",
     "write_frame", "write_gt_disparity", "write_image", "write_label", "write_videos",
 ]
 
@@ -52,6 +53,30 @@ INVALID = -10.0
 FRAME_RE = re.compile(r"^frame_(\d{5,})\.png$")
 
 PathLike = str | os.PathLike
+
+
+def video_name_problem(name: str) -> str | None:
+    """Why ``name`` cannot be a video folder name, or None if it can.
+
+    A video name is one plain folder name: not empty, not ``.`` or ``..``, no path
+    separator, no control character.
+
+    Examples
+    --------
+    >>> video_name_problem("Sidewalk 2") is None
+    True
+    >>> video_name_problem("../x")
+    "video name '../x' must be a plain folder name (no path separator)"
+    """
+    if not name or not name.strip():
+        return "video name must not be empty"
+    if name in (".", ".."):
+        return f"video name {name!r} must be a plain folder name, not {name!r}"
+    if "/" in name or "\\" in name or os.sep in name or (os.altsep and os.altsep in name):
+        return f"video name {name!r} must be a plain folder name (no path separator)"
+    if any(ord(c) < 32 for c in name):
+        return f"video name {name!r} must not contain control characters"
+    return None
 
 
 def _name(frame: int, suffix: str = "", ext: str = ".png") -> str:

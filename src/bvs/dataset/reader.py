@@ -20,8 +20,15 @@ class DatasetError(BVSError):
 
 def read_video_list(path: layout.PathLike) -> list[str]:
     """Video names from ``videos.txt``: one a line, blank lines and ``#`` comments skipped."""
+    raw = Path(path).read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise DatasetError(f"{path}:{line}: not UTF-8 text (byte 0x{raw[exc.start]:02x}); "
+                           "save the video list as UTF-8") from None
     names = []
-    for line in Path(path).read_text().splitlines():
+    for line in text.splitlines():
         name = line.split("#", 1)[0].strip()
         if name:
             names.append(name)
