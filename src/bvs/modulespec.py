@@ -32,6 +32,7 @@ class ModuleSpec:
     pool: str | None = None
     connections: dict[str, tuple[str, str]] = field(default_factory=dict)
     text: str = ""
+    where: str = ""  #: ``file:line`` of the declaration, for error messages
 
     def to_json(self) -> dict:
         return {"id": self.id, "library": self.library, "config": self.config,
@@ -137,27 +138,43 @@ def parse_module_spec(text: str, where: str = "<spec>") -> ModuleSpec:
             r.pos -= 1
             raise r.fail(f"input {inp!r} connected twice")
         connections[inp] = (src_mod, src_out)
-    return ModuleSpec(mid, library, config, pool, connections, text.strip())
+    return ModuleSpec(mid, library, config, pool, connections, text.strip(), where)
 
 
-def parse_module_list(specs: list[tuple[str, str]]) -> list[ModuleSpec]:
-    """Parse ``(text, where)`` pairs and check that module ids are unique."""
+def parse_module_list(specs: list[tuple[str, str]],
+                      errors: list[ConfigError] | None = None) -> list[ModuleSpec]:
+    """Parse ``(text, where)`` pairs and check that module ids are unique.
+
+    With an ``errors`` list, faulty specs are collected there and left out instead
+    of raising at the first.
+    """
     out: list[ModuleSpec] = []
     seen: dict[str, str] = {}
     for text, where in specs:
-        spec = parse_module_spec(text, where)
-        if spec.id in seen:
-            raise ConfigError(f"{where}: duplicate module id {spec.id!r} (first declared at "
-                              f"{seen[spec.id]})")
+        try:
+            spec = parse_module_spec(text, where)
+            if spec.id in seen:
+                raise ConfigError(f"{where}: duplicate module id {spec.id!r} (first declared "
+                                  f"at {seen[spec.id]})")
+        except ConfigError as exc:
+            if errors is None:
+                raise
+            errors.append(exc)
+            continue
         seen[spec.id] = where
         out.append(spec)
     return out
 
 
-def specs_from_config(cfg) -> list[ModuleSpec]:
-    """The ``[bvs] modules`` option of a :class:`~bvs.config.Config`, parsed."""
+def specs_from_config(cfg, errors: list[ConfigError] | None = None) -> list[ModuleSpec]:
+    """The ``[bvs] modules`` option of a :class:`~bvs.config.Config`, parsed.
+
+    Each spec names the line it was declared on (``modules +=`` lines, possibly in
+    several files). ``errors``: see :func:`parse_module_list`.
+    """
     entry = cfg.entry("bvs", "modules")
     if entry is None:
         return []
     values = entry.value if isinstance(entry.value, list) else [entry.value]
-    return parse_module_list([(v, entry.where) for v in values if v.strip()])
+    pairs = [(v, o.where) for v, o in zip(values, entry.element_origins(), strict=True)]
+    return parse_module_list([(v, w) for v, w in pairs if v.strip()], errors)
