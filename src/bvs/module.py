@@ -31,6 +31,7 @@ from .connector import Input, InputPort, Output, OutputPort, _ConnectorDecl
 from .errors import ConfigError, ConnectError
 from .option import Option
 from .status import Status
+from .suggest import did_you_mean
 
 if TYPE_CHECKING:
     from .config import Config
@@ -169,12 +170,13 @@ class Module:
                 self.__dict__[opt.attr] = copy.copy(opt.default)
             else:
                 what = f"{entry.where}: option {self.section}.{opt.name} of module {self.id!r}"
-                self.__dict__[opt.attr] = opt.convert(entry.value, what)
+                self.__dict__[opt.attr] = opt.from_entry(entry, what)
         for key, entry in section.items():
             if key not in opts:
                 self.log.warning("%s: unknown option %r in section [%s] for module %s (%s); "
-                                 "known: %s", entry.where, key, self.section, self.id,
-                                 type(self).__name__, ", ".join(sorted(opts)))
+                                 "known: %s%s", entry.where, key, self.section, self.id,
+                                 type(self).__name__, ", ".join(sorted(opts)),
+                                 did_you_mean(key, [o.name for o in opts.values()]))
 
     def set_option(self, name: str, value: Any, origin: str = "set") -> None:
         """Change an option at runtime (the shell's ``set``); the value is converted."""
@@ -182,7 +184,8 @@ class Module:
         opt = opts.get(name.lower())
         if opt is None:
             raise ConfigError(f"{origin}: module {self.id!r} has no option {name!r}; options: "
-                              f"{', '.join(o.name for o in opts.values())}")
+                              f"{', '.join(o.name for o in opts.values())}"
+                              f"{did_you_mean(name, [o.name for o in opts.values()])}")
         if not opt.mutable:
             raise ConfigError(f"{origin}: option {opt.name} of module {self.id!r} cannot "
                               "change at runtime")
