@@ -10,8 +10,9 @@ import bvs
 from bvs.calib import PatternSpec, StereoCalibration, detect, load_calibration, save_calibration
 from bvs.calib.synthetic import demo_rig, render_stereo_shots
 from bvs.connector import OutputPort
-from bvs.errors import BVSError
+from bvs.errors import BVSError, ModuleConfigError
 from bvs.modules.CalibrationCV import CalibrationCV
+from bvs.testing import listen
 
 W, H = 640, 480
 SPEC = PatternSpec("chessboard", (9, 6), 0.03)
@@ -41,6 +42,7 @@ def test_live_calibration_saves_and_reuses(tmp_path, shots, caplog):
     assert {"in1", "in2", "inShot"} <= set(mod.inputs)
     assert {"out1", "out2", "outPreview"} <= set(mod.outputs)
     src = feeder(mod)
+    listen(mod, "outPreview")        # the preview is drawn only when someone reads it
     mod.setup()
     with caplog.at_level(logging.INFO, logger="bvs.calib"):
         for a, b, _ in shots:
@@ -99,9 +101,8 @@ def test_calibrate_from_saved_shots_then_shutdown(tmp_path, shots):
 
 def test_saved_shots_missing_is_an_error(tmp_path):
     mod = make(tmp_path, useSavedImages=True)
-    mod.setup()
-    with pytest.raises(BVSError, match="shots"):
-        mod.execute()
+    with pytest.raises(BVSError, match="shots"):    # in setup(), before round 0
+        mod.setup()
 
 
 def test_require_calibration(tmp_path):
@@ -152,6 +153,7 @@ def test_guide_only_counts_shots_in_the_target_sector(tmp_path):
     mod = make(tmp_path, gridX=5, gridY=4, gridBlobSize=0.05, useCalibrationGuide=True,
                sectorDetections=1)
     src = feeder(mod)
+    listen(mod, "outPreview")
     mod.setup()
     for (a, b, _), (centre, take) in zip(shots, plan):
         assert detect(a, small) is not None
@@ -201,3 +203,77 @@ def test_single_node(tmp_path, shots):
             break
     assert mod.calib is not None and mod.calib.baseline == 0
     assert abs(mod.calib.camera_matrix_1[0, 0] - 520) < 5.2
+
+
+def one_line_naming(exc_info, option):
+    """The error is one line naming the module ('calib') and the option."""
+    msg = str(exc_info.value)
+    assert isinstance(exc_info.value, ModuleConfigError)
+    assert "\n" not in msg and "'calib'" in msg and option in msg, msg
+    return msg
+
+
+def test_user_errors_fail_in_setup_as_one_line(tmp_path, shots):
+    from bvs.calib import save_shot
+
+    # no shots at all
+    mod = make(tmp_path, useSavedImages=True, shotDirectory=str(tmp_path / "none"))
+    with pytest.raises(BVSError) as e:
+        mod.setup()
+    assert "none" in one_line_naming(e, "shotDirectory")
+    # too few shots: two, the solver needs three
+    for k, (a, b, _) in enumerate(shots[:2]):
+        save_shot(str(tmp_path / "two"), k, [a, b])
+    mod = make(tmp_path, useSavedImages=True, shotDirectory=str(tmp_path / "two"))
+    with pytest.raises(BVSError) as e:
+        mod.setup()
+    assert "only 2 of 2" in one_line_naming(e, "shotDirectory")
+    # shots of another pattern than configured
+    for k, (a, b, _) in enumerate(shots[:4]):
+        save_shot(str(tmp_path / "four"), k, [a, b])
+    mod = make(tmp_path, useSavedImages=True, shotDirectory=str(tmp_path / "four"), gridX=7)
+    with pytest.raises(BVSError) as e:
+        mod.setup()
+    assert "chessboard 7x6" in one_line_naming(e, "shotDirectory")
+    # a required calibration file that does not exist, and one that is not a calibration
+    mod = make(tmp_path, requireCalibration=True)
+    with pytest.raises(BVSError) as e:
+        mod.setup()
+    assert "stereoCalibration.yml" in one_line_naming(e, "calibrationFile")
+    (tmp_path / "cal").mkdir()
+    (tmp_path / "cal" / "bad.yml").write_text("%YAML:1.0\nfoo: 1\n")
+    mod = make(tmp_path, calibrationFile="bad.yml")
+    with pytest.raises(BVSError) as e:
+        mod.setup()
+    assert "bad.yml" in one_line_naming(e, "calibrationFile")
+    # an unknown ArUco dictionary
+    mod = make(tmp_path, pattern="charuco", charucoDictionary="DICT_NOPE")
+    with pytest.raises(BVSError) as e:
+        mod.setup()
+    one_line_naming(e, "charucoDictionary")
+
+
+def test_unwritable_calibration_folder_fails_in_setup(tmp_path):
+    (tmp_path / "file").write_text("not a folder")
+    mod = make(tmp_path, directory=str(tmp_path / "file" / "cal"))
+    with pytest.raises(BVSError) as e:
+        mod.setup()
+    one_line_naming(e, "directory")
+
+
+def test_bvs_run_without_shots_is_one_line_and_non_zero(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "c.conf").write_text(
+        "[bvs]\nmodules = calib(CalibrationCV.calibration)\nlogStatistics = off\n"
+        "[calibration]\nuseSavedImages = on\nshotDirectory = noshots\n")
+    script = Path(sys.executable).parent / "bvs"
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
+    p = subprocess.run([*cmd, "run", "c.conf", "--no-shell"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode != 0
+    assert "Traceback" not in p.stderr + p.stdout
+    lines = [ln for ln in p.stderr.splitlines() if "shotDirectory" in ln]
+    assert len(lines) == 1 and "'calib'" in lines[0] and "noshots" in lines[0], p.stderr

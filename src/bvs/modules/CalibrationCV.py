@@ -2,12 +2,17 @@
 
 A thin adapter over :mod:`bvs.calib`. When ``directory/calibrationFile`` exists it is
 loaded and the inputs ``in1..N`` are rectified to ``out1..N``. Otherwise the module
-calibrates live: it looks for the pattern (half resolution first, confirmed at full
-resolution), takes shots automatically every ``autoShotDelay`` seconds (0: only on
-``inShot`` or ``set <id>.takeShot=1``), optionally guided through a 3x3 grid of image
-sectors (preview on ``outPreview``), then solves, saves the file and starts rectifying.
-With ``useSavedImages`` it calibrates from the shots in ``shotDirectory`` and returns
-SHUTDOWN.
+calibrates live with a :class:`~bvs.calib.session.CalibrationSession`: it looks for the
+pattern (half resolution first, confirmed at full resolution), takes shots automatically
+every ``autoShotDelay`` seconds (0: only on ``inShot`` or ``set <id>.takeShot=1``),
+optionally guided through a 3x3 grid of image sectors (preview on ``outPreview``), then
+solves, saves the file and starts rectifying. With ``useSavedImages`` it calibrates from
+the shots in ``shotDirectory`` and returns SHUTDOWN.
+
+What can be checked before round 0 is checked in ``setup()``, as a one-line
+:class:`~bvs.errors.ModuleConfigError` naming the option: the pattern, missing or too few
+saved shots, a missing (``requireCalibration``) or unreadable calibration file, a
+calibration folder that cannot be written.
 """
 
 from __future__ import annotations
@@ -23,19 +28,16 @@ from bvs.calib import (
     PATTERNS,
     CalibrationGuide,
     PatternSpec,
-    calibrate_single,
-    calibrate_stereo,
-    detect,
-    detect_two_stage,
+    StereoCalibration,
+    StereoReport,
     draw_grid_overlay,
     load_calibration,
     load_shots,
     rectify_maps,
-    save_calibration,
-    save_shot,
+    rectify_pair,
 )
-from bvs.calib.calibfile import rectify_pair
-from bvs.errors import BVSError
+from bvs.calib.session import CalibrationSession
+from bvs.errors import BVSError, ModuleConfigError
 
 
 class CalibrationCV(bvs.Module):
@@ -87,15 +89,12 @@ class CalibrationCV(bvs.Module):
         for i in range(1, self.numNodes + 1):
             self.add_input(f"in{i}", np.ndarray, f"camera {i} image")
             self.add_output(f"out{i}", np.ndarray, f"camera {i} image, rectified")
-        self.calib = None
+        self.calib: StereoCalibration | None = None
         self.maps = None
-        self.shots: list[list] = []
-        self.guide: CalibrationGuide | None = None
-        self._last_shot = -np.inf
-        self._shot_requested = False
+        self.session: CalibrationSession | None = None
         self._offline_done = False
 
-    # -- paths ------------------------------------------------------------------
+    # -- paths and state ------------------------------------------------------------
 
     @property
     def calibration_path(self) -> str:
@@ -105,29 +104,78 @@ class CalibrationCV(bvs.Module):
     def shot_path(self) -> str:
         return self.shotDirectory or os.path.join(self.directory, "shots")
 
+    @property
+    def shots(self) -> list:
+        """Shots taken so far by the live calibration."""
+        return self.session.shots if self.session is not None else []
+
+    @property
+    def guide(self) -> CalibrationGuide | None:
+        return self.session.guide if self.session is not None else None
+
+    @property
+    def report(self) -> StereoReport | None:
+        """Report of the last calibration solved by this module."""
+        return self.session.report if self.session is not None else None
+
     # -- lifecycle --------------------------------------------------------------
 
     def setup(self) -> None:
-        self.spec = PatternSpec(self.pattern, (self.gridX, self.gridY), self.gridBlobSize,
-                                self.charucoDictionary)
+        self.spec = self._pattern_spec()
+        self.calib, self.maps, self.session = None, None, None
         if self.useSavedImages:
+            self.session = self._new_session()
+            try:  # detection happens here, so missing or unusable shots fail before round 0
+                self.session.load_saved(load_shots(self.shot_path, self.numNodes),
+                                        where=self.shot_path)
+            except BVSError as e:
+                raise ModuleConfigError(self.id, "shotDirectory", str(e)) from None
             return
         if os.path.isfile(self.calibration_path):
-            self.calib = load_calibration(self.calibration_path)
+            try:
+                self.calib = load_calibration(self.calibration_path)
+            except BVSError as e:
+                raise ModuleConfigError(self.id, "calibrationFile", str(e)) from None
             self.log.info("using calibration %s (%dx%d, RMS %.3f px)", self.calibration_path,
                           *self.calib.image_size, self.calib.rms)
-        elif self.requireCalibration:
-            raise BVSError(f"{self.calibration_path}: calibration file not found (module "
-                           f"{self.id!r} has requireCalibration = on; calibrate first)")
-        else:
-            self.log.info("no calibration file %s: calibrating live (%s)",
-                          self.calibration_path,
-                          "guide" if self.useCalibrationGuide else f"{self.numDetections} shots")
+            return
+        if self.requireCalibration:
+            raise ModuleConfigError(self.id, "calibrationFile",
+                                    f"{self.calibration_path}: calibration file not found "
+                                    "(requireCalibration = on; calibrate first)")
+        _check_writable(self.id, "directory", self.directory)
+        if self.saveImages:
+            _check_writable(self.id, "shotDirectory", self.shot_path)
+        self.session = self._new_session()
+        self.log.info("no calibration file %s: calibrating live (%s)", self.calibration_path,
+                      "guide" if self.useCalibrationGuide else f"{self.numDetections} shots")
+
+    def _pattern_spec(self) -> PatternSpec:
+        try:
+            return PatternSpec(self.pattern, (self.gridX, self.gridY), self.gridBlobSize,
+                               self.charucoDictionary)
+        except BVSError as e:
+            option = ("gridX" if self.gridX < 2 else "gridY" if self.gridY < 2 else
+                      "gridBlobSize" if self.gridBlobSize <= 0 else "charucoDictionary")
+            raise ModuleConfigError(self.id, option, str(e)) from None
+
+    def _new_session(self) -> CalibrationSession:
+        return CalibrationSession(
+            self.spec, self.numNodes, num_detections=self.numDetections,
+            auto_shot_delay=self.autoShotDelay, use_guide=self.useCalibrationGuide,
+            sector_detections=self.sectorDetections, detection_scale=self.detectionScale,
+            fisheye=self.fisheye, max_view_error=self.maxViewError,
+            rectify_alpha=self.rectifyAlpha, calibration_path=self.calibration_path,
+            shot_directory=self.shot_path, save_images=self.saveImages,
+            clock=time.monotonic, log=self.log)
 
     def on_option_changed(self, name: str, old, new) -> None:
         if name == "takeShot" and new:
-            self._shot_requested = True
             self.takeShot = False
+            if self.session is not None:
+                self.session.request_shot()
+        elif self.session is not None and name in _SESSION_OPTIONS:
+            setattr(self.session, _SESSION_OPTIONS[name], new)
 
     def execute(self) -> bvs.Status:
         if self.useSavedImages:
@@ -141,15 +189,25 @@ class CalibrationCV(bvs.Module):
         sizes = {f.shape[:2] for f in frames}
         if len(sizes) > 1:
             raise BVSError(f"module {self.id!r}: input images differ in size: {sorted(sizes)}")
-        if self.inShot.receive() is not None:
-            self._shot_requested = True
+        if self.inShot.receive() is not None and self.session is not None:
+            self.session.request_shot()
         if self.calib is None:
-            self._live_step(frames)
-            if self.calib is None:
+            step = self.session.step(frames, preview=self.outPreview.active)
+            if step.preview is not None:
+                self.outPreview.send(step.preview)
+            if not self.session.done:
                 self._send(frames)
                 return bvs.Status.OK
+            self.calib, self.maps = self.session.calibration, None
         self._send(self._rectify(frames))
         return bvs.Status.OK
+
+    def calibrate_from_saved(self) -> StereoReport:
+        """Calibrate from the saved shots detected in ``setup()``, save; returns the report."""
+        try:
+            return self.session.solve()
+        except BVSError as e:
+            raise ModuleConfigError(self.id, "shotDirectory", f"{self.shot_path}: {e}") from None
 
     # -- rectification ------------------------------------------------------------
 
@@ -170,99 +228,20 @@ class CalibrationCV(bvs.Module):
 
     def _send(self, frames: list[np.ndarray]) -> None:
         for i, f in enumerate(frames, start=1):
-            port = self.outputs[f"out{i}"]
-            if port.active or self.info is None:
-                port.send(draw_grid_overlay(f) if self.addGridOverlay else f)
+            self.outputs[f"out{i}"].send(draw_grid_overlay(f) if self.addGridOverlay else f)
 
-    # -- live calibration ---------------------------------------------------------
 
-    def _wanted(self) -> int:
-        return self.guide.total if self.guide is not None else self.numDetections
+#: Runtime-settable options the live session reads, by session attribute.
+_SESSION_OPTIONS = {"autoShotDelay": "auto_shot_delay", "numDetections": "num_detections",
+                    "saveImages": "save_images"}
 
-    def _live_step(self, frames: list[np.ndarray]) -> None:
-        h, w = frames[0].shape[:2]
-        if self.useCalibrationGuide and self.guide is None:
-            self.guide = CalibrationGuide(self.sectorDetections, (w, h))
-        now = time.monotonic()
-        if self.autoShotDelay > 0:
-            due = now - self._last_shot >= self.autoShotDelay
-        else:
-            due = self._shot_requested
-        preview = self.outPreview.active or self.info is None
-        dets = None
-        if due or preview:
-            dets = [detect_two_stage(f, self.spec, self.detectionScale) for f in frames]
-            if any(d is None for d in dets):
-                dets = None
-        if due and dets is not None:
-            centre = dets[0].centre
-            if self.guide is None or self.guide.offer(centre):
-                self._accept(frames, dets)
-                self._last_shot = now
-                self._shot_requested = False
-        if preview:
-            self.outPreview.send(self._preview(frames[0], dets))
-        if len(self.shots) >= self._wanted():
-            try:
-                self._solve((w, h))
-            except BVSError as e:
-                self.log.error("calibration failed (%s); starting over", e)
-                self.shots = []
-                self.guide = None
 
-    def _accept(self, frames, dets) -> None:
-        self.shots.append(dets)
-        if self.saveImages:
-            save_shot(self.shot_path, len(self.shots) - 1, frames)
-        self.log.info("shot %d/%d accepted", len(self.shots), self._wanted())
-
-    def _preview(self, frame: np.ndarray, dets) -> np.ndarray:
-        img = frame if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
-        img = np.ascontiguousarray(img[:, :, :3]).copy()
-        if dets is not None:
-            for x, y in dets[0].image_points.reshape(-1, 2):
-                cv2.circle(img, (int(x), int(y)), 3, (0, 0, 255), -1)
-        if self.guide is not None:
-            return self.guide.draw(img, dets[0].centre if dets is not None else None)
-        cv2.putText(img, f"shots {len(self.shots)}/{self._wanted()}", (8, img.shape[0] - 10),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 2)
-        return img
-
-    # -- solving --------------------------------------------------------------------
-
-    def _solve(self, size: tuple[int, int]) -> None:
-        dets = [[s[n] for s in self.shots] for n in range(self.numNodes)]
-        if self.numNodes == 2:
-            rep = calibrate_stereo(dets[0], dets[1], size, self.fisheye, self.maxViewError,
-                                   self.rectifyAlpha, log=self.log)
-        else:
-            rep = calibrate_single(dets[0], size, self.fisheye, self.maxViewError,
-                                   self.rectifyAlpha, log=self.log)
-        self.report = rep
-        self.log.info("calibrated: %s", rep.summary())
-        self.log.info("per-view RMS errors (px): %s",
-                      ", ".join(f"{i}:{e.max():.3f}" for i, e in zip(rep.kept, rep.view_errors)))
-        save_calibration(self.calibration_path, rep.calibration)
-        self.log.info("saved %s", self.calibration_path)
-        self.calib = rep.calibration
-        self.maps = None
-        self.shots = []
-
-    def calibrate_from_saved(self):
-        """Detect the pattern in every saved shot, calibrate, save; returns the report."""
-        shots = load_shots(self.shot_path, self.numNodes)
-        sizes = {img.shape[:2] for s in shots for img in s}
-        if len(sizes) > 1:
-            raise BVSError(f"{self.shot_path}: saved shots differ in size: {sorted(sizes)}")
-        h, w = sizes.pop()
-        usable = []
-        for k, s in enumerate(shots):
-            dets = [detect(img, self.spec) for img in s]
-            if any(d is None for d in dets):
-                self.log.warning("shot %d: pattern not found in every image; skipped", k)
-                continue
-            usable.append(dets)
-        self.log.info("%d of %d saved shots usable", len(usable), len(shots))
-        self.shots = usable
-        self._solve((w, h))
-        return self.report
+def _check_writable(module_id: str, option: str, folder: str) -> None:
+    """Refuse a folder that cannot be created or written (checked in setup, before the
+    shots are taken, so no calibration is lost at the end)."""
+    probe = os.path.abspath(folder or ".")
+    while not os.path.exists(probe):
+        probe = os.path.dirname(probe)
+    if not os.path.isdir(probe) or not os.access(probe, os.W_OK | os.X_OK):
+        raise ModuleConfigError(module_id, option, f"{folder}: cannot create or write this "
+                                f"folder ({probe} is not a writable folder)")
