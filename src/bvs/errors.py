@@ -38,3 +38,7 @@ class ModuleConfigError(BVSError):
 
     def __reduce__(self):  # picklable despite the three-argument constructor
         return type(self), (self.module_id, self.option, self.message)
+
+
+class SetupError(BVSError):
+    """A module failed in its constructor or ``setup()``; ``bvs run`` exits 1 for it."""

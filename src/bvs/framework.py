@@ -375,12 +375,13 @@ class BVS:
         """True when a SHUTDOWN drain has finished; the system runs no more rounds."""
         return self.control.stopped
 
-    def request_stop(self) -> None:
+    def request_stop(self, reason: str = "stop requested") -> None:
         """Stop after the current round, and run no more rounds (signal-safe).
 
         Unlike :meth:`pause`, a request made just before a run starts is not lost.
+        ``reason`` (e.g. ``"SIGTERM"``) is the stop reason :meth:`outcome` reports.
         """
-        self.control.stop_requested = True
+        self.control.request_stop(reason)
 
     def quit(self) -> None:
         """Stop, end the pool threads and tear every module down (once)."""
