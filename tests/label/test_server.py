@@ -1,4 +1,8 @@
-"""HTTP-level tests of the labelling server (urllib, no browser)."""
+"""HTTP-level tests of the labelling server (urllib, no browser).
+
+API requests carry the session token (``srv.headers()``); the security layer itself is
+tested in tests/web/test_security.py.
+"""
 
 from __future__ import annotations
 
@@ -40,14 +44,16 @@ def server(tmp_path):
 
 
 def get(srv, path):
-    with urllib.request.urlopen(srv.url.rstrip("/") + path, timeout=10) as r:
+    req = urllib.request.Request(srv.base_url + path, headers=srv.headers())
+    with urllib.request.urlopen(req, timeout=10) as r:
         return r.status, r.headers.get("Content-Type"), r.read()
 
 
 def post(srv, path, body, raw=False):
     data = body if raw else json.dumps(body).encode()
-    req = urllib.request.Request(srv.url.rstrip("/") + path, data=data, method="POST",
-                                 headers={"Content-Type": "application/json"})
+    req = urllib.request.Request(srv.base_url + path, data=data, method="POST",
+                                 headers={"Content-Type": "application/json",
+                                          **srv.headers()})
     try:
         with urllib.request.urlopen(req, timeout=10) as r:
             return r.status, json.loads(r.read())
@@ -199,8 +205,15 @@ def test_cli_prints_url_and_serves(tmp_path):
         assert "0/5 frames labelled in 2 videos" in lines[0]
         url = lines[1].split("serving ", 1)[1].split()[0]
         assert url.startswith("http://127.0.0.1:")
-        with urllib.request.urlopen(url + "api/frames", timeout=10) as r:
+        base, _, fragment = url.partition("/#token=")
+        assert len(fragment) >= 32
+        req = urllib.request.Request(base + "/api/frames",
+                                     headers={"Authorization": "Bearer " + fragment})
+        with urllib.request.urlopen(req, timeout=10) as r:
             assert json.loads(r.read())["total"] == 5
+        with pytest.raises(urllib.error.HTTPError) as ei:      # no token: no data
+            urllib.request.urlopen(base + "/api/frames", timeout=10)
+        assert ei.value.code == 401
     finally:
         proc.terminate()
         proc.wait(10)

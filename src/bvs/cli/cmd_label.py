@@ -12,10 +12,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Serve the labelling tool on a loopback address. Click include/exclude "
                     "polygons per frame; saving writes meta/section/VIDEO/frame_%%05d.png "
                     "(only the part connected to the bottom border) and the polygons as "
-                    "frame_%%05d.json beside it. See docs/label.md for the keyboard shortcuts.")
+                    "frame_%%05d.json beside it, as one unit. The printed URL carries a "
+                    "per-session token (#token=...): only a page opened with it can read or "
+                    "change labels. See docs/label.md for the keyboard shortcuts.")
     p.add_argument("dataset", metavar="DATASET", help="dataset folder (img/VIDEO/frame_%%05d.png)")
     p.add_argument("--port", type=int, default=0, help="TCP port (default 0: pick a free one)")
-    p.add_argument("--host", default="127.0.0.1", help="loopback address (default 127.0.0.1)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1); loopback only unless "
+                        "--allow-remote")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="allow a --host that is not a loopback address (logs a warning: "
+                        "anyone who can reach it and has the token URL can edit labels)")
     p.add_argument("--start", type=int, default=30, help="first frame to label (default 30)")
     p.add_argument("--step", type=int, default=5, help="label every STEP-th frame (default 5)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
@@ -27,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     from ..label import serve
 
     server = serve(args.dataset, port=args.port, host=args.host, start=args.start,
-                   step=args.step)
+                   step=args.step, allow_remote=args.allow_remote)
     prog = server.progress()
     if not server.frames:
         server.shutdown()
@@ -35,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
                        f"step {args.step})")
     print(f"bvs label: {prog['labelled']}/{prog['total']} frames labelled in "
           f"{len(prog['videos'])} videos", flush=True)
-    print(f"bvs label: serving {server.url}  (Ctrl-C to stop)", flush=True)
+    print(f"bvs label: serving {server.url}  (Ctrl-C to stop; the URL carries this "
+          "session's token)", flush=True)
     if not args.no_browser:
         webbrowser.open(server.url)
     try:

@@ -7,15 +7,14 @@ Layout (:mod:`bvs.dataset.layout`, shared with ``bvs sim`` and ``bvs eval``)::
     DIR/meta/section/VIDEO/frame_%05d.png       label mask, uint8 0/255, image size
     DIR/meta/section/VIDEO/frame_%05d.json      polygons the mask was made from
 
+Mask and polygons are saved as one unit (:mod:`bvs.label.store`).
+
 Frames to label are those ``n >= start`` with ``(n - start) % step == 0`` whose left image
 exists (thesis 4.2.2: every fifth frame, the first 30 skipped).
 """
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import numpy as np
 
 from ..dataset import Dataset, layout, png_size
 from ..errors import BVSError
+from . import store
 
 
 @dataclass(frozen=True)
@@ -100,47 +100,43 @@ def image_size(path: Path) -> tuple[int, int]:
 
 def read_polygons(root: Path, f: Frame) -> list | None:
     """The saved polygons of a frame, or None when there is no (readable) JSON."""
-    p = polygons_path(root, f)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    polys = data.get("polygons") if isinstance(data, dict) else None
+    data = store.read_doc(polygons_path(root, f))
+    polys = data.get("polygons") if data is not None else None
     return polys if isinstance(polys, list) else None
 
 
-def _atomic_temp(target: Path, data: bytes) -> Path:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return Path(tmp)
+def label_version(root: Path, f: Frame) -> str:
+    """The frame's label version (:func:`bvs.label.store.version`; "0" when unlabelled)."""
+    return store.version(mask_path(root, f), polygons_path(root, f))
 
 
-def write_label(root: Path, f: Frame, mask: np.ndarray, polygons: list) -> None:
-    """Write mask PNG and polygons JSON, each via a temporary file and ``os.replace``.
+def heal_label(root: Path, f: Frame) -> bool:
+    """Finish a save of this frame that a crash interrupted (see :mod:`bvs.label.store`)."""
+    folder = mask_path(root, f).parent
+    if not polygons_path(root, f).is_file():
+        return False
+    with store.locked(folder):
+        return store.heal(mask_path(root, f), polygons_path(root, f))
 
-    Both temporary files are complete before either replaces its target, so a failure
-    (disk full, bad data) leaves the previous label untouched.
+
+def heal_labels(root: Path) -> list[Path]:
+    """Heal every video's label folder of a dataset; returns the masks restored."""
+    base = Path(root, layout.LABELS)
+    if not base.is_dir():
+        return []
+    return [p for d in sorted(base.iterdir()) if d.is_dir() for p in store.heal_folder(d)]
+
+
+def write_label(root: Path, f: Frame, mask: np.ndarray, polygons: list,
+                expect: str | None = None, overwrite: bool = True) -> str:
+    """Write mask PNG and polygons JSON as one unit; returns the new label version.
+
+    See :func:`bvs.label.store.save` for the crash-safe order, the kept permissions and the
+    version check (``expect``: the version the writer loaded; ``overwrite``: replace a mask
+    that has no polygons JSON).
     """
-    ok, png = cv2.imencode(".png", np.ascontiguousarray(mask, dtype=np.uint8))
-    if not ok:
-        raise BVSError(f"{mask_path(root, f)}: PNG encoding failed")
-    doc = {"version": 1, "video": f.video, "frame": f.number,
+    doc = {"video": f.video, "frame": f.number,
            "height": int(mask.shape[0]), "width": int(mask.shape[1]),
            "rasterization": "bvs.label.mask.label_mask", "polygons": polygons}
-    text = (json.dumps(doc, indent=1) + "\n").encode("utf-8")
-    tmp_mask = _atomic_temp(mask_path(root, f), png.tobytes())
-    try:
-        tmp_json = _atomic_temp(polygons_path(root, f), text)
-    except BaseException:
-        tmp_mask.unlink(missing_ok=True)
-        raise
-    os.replace(tmp_mask, mask_path(root, f))
-    os.replace(tmp_json, polygons_path(root, f))
+    return store.save(mask_path(root, f), polygons_path(root, f), mask, doc,
+                      expect=expect, overwrite=overwrite)

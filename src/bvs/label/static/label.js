@@ -1,6 +1,8 @@
 // bvs label: browser UI of the labelling tool (served by bvs.label.server).
 // Vertices are integer image pixels (column, row); the server rasterises and keeps only
 // the region 4-connected to the bottom border.
+// Every API request carries the session token from the URL fragment (#token=...) in an
+// Authorization header; images are fetched the same way and shown from blob: URLs.
 "use strict";
 (function () {
   const $ = (id) => document.getElementById(id);
@@ -8,7 +10,10 @@
   const S = {
     frames: [], videos: {}, index: -1, info: null, img: null, mask: null, showMask: true,
     polygons: [], current: [], mode: "include", dirty: false, armed: null, mouse: null,
+    version: null,
   };
+  const TOKEN = new URLSearchParams(location.hash.slice(1)).get("token") || "";
+  const AUTH = { Authorization: "Bearer " + TOKEN };
 
   function status(msg, kind) {
     const el = $("status");
@@ -18,20 +23,40 @@
   function setState(st) { app.dataset.state = st; }
   const q = (f) => "video=" + encodeURIComponent(f.video) + "&frame=" + f.frame;
 
+  async function request(path, opts) {
+    opts = opts || {};
+    const r = await fetch(path, Object.assign({}, opts, {
+      headers: Object.assign({}, opts.headers || {}, AUTH), credentials: "omit",
+      cache: "no-store" }));
+    if (!r.ok) {
+      let body = null;
+      try { body = await r.json(); } catch (e) { body = { error: "bad reply (" + r.status + ")" }; }
+      const err = new Error(body.error || r.statusText);
+      err.status = r.status; err.body = body;
+      throw err;
+    }
+    return r;
+  }
   async function api(path, opts) {
-    const r = await fetch(path, opts);
-    let body = null;
-    try { body = await r.json(); } catch (e) { body = { error: "bad reply (" + r.status + ")" }; }
-    if (!r.ok) { const err = new Error(body.error || r.statusText); err.status = r.status; throw err; }
+    const r = await request(path, opts);
+    const body = await r.json();
+    body._etag = r.headers.get("ETag");
     return body;
   }
-  function loadImage(src) {
-    return new Promise((res, rej) => {
-      const im = new Image();
-      im.onload = () => res(im);
-      im.onerror = () => rej(new Error("cannot load " + src));
-      im.src = src;
-    });
+  async function loadImage(src) {
+    const blob = await (await request(src)).blob();
+    const url = URL.createObjectURL(blob);
+    try {
+      return await new Promise((res, rej) => {
+        const im = new Image();
+        im.onload = () => res(im);
+        im.onerror = () => rej(new Error("cannot load " + src));
+        im.src = url;
+      });
+    } finally { URL.revokeObjectURL(url); }
+  }
+  function hashFor(f) {
+    return "#token=" + encodeURIComponent(TOKEN) + "&" + q(f);
   }
   function tintMask(im) {
     const c = document.createElement("canvas");
@@ -161,13 +186,16 @@
     status("loading " + f.video + " " + f.frame + "…");
     try {
       const info = await api("/api/frame?" + q(f));
+      const version = (info._etag || "").replace(/"/g, "");
+      delete info._etag;
       const img = await loadImage("/api/image?" + q(f));
       let mask = null;
       if (info.has_mask) mask = tintMask(await loadImage("/api/mask?" + q(f) + "&t=" + Date.now()));
       Object.assign(S, { index: i, info, img, mask, polygons: info.polygons || [], current: [],
-        dirty: false, armed: null, mouse: null });
+        dirty: false, armed: null, mouse: null, version });
       f.labelled = info.has_mask;
-      history.replaceState(null, "", "#" + q(f));
+      delete app.dataset.conflict;
+      history.replaceState(null, "", hashFor(f));
       recount(); renderHeader(); renderProgress(); layout();
       let msg = "ready";
       if (info.has_mask && !info.polygons) msg = "existing mask has no polygons JSON (shown green); saving will replace it";
@@ -235,10 +263,10 @@
     try {
       const r = await api("/api/save?" + q(f), {
         method: "POST", headers: { "Content-Type": "application/json" },
-        body: JSON.stringify({ polygons: S.polygons, overwrite }),
+        body: JSON.stringify({ polygons: S.polygons, overwrite, version: S.version }),
       });
       f.labelled = true;
-      S.dirty = false; S.armed = null;
+      S.dirty = false; S.armed = null; S.version = r.version;
       S.mask = tintMask(await loadImage("/api/mask?" + q(f) + "&t=" + Date.now()));
       S.info.has_mask = true; S.info.polygons = S.polygons;
       recount(); renderHeader(); renderProgress(); draw();
@@ -246,7 +274,13 @@
         (r.dropped ? ", " + r.dropped + " px dropped (not connected to the bottom)" : ""), "ok");
       setState("saved");
     } catch (e) {
-      if (e.status === 409) {
+      if (e.status === 409 && e.body && e.body.conflict === "stale") {
+        // Someone saved this frame since we loaded it: never overwrite their label blindly.
+        S.armed = "r";
+        app.dataset.conflict = "stale";
+        status("not saved: " + e.message + " (press r to reload; your unsaved polygons " +
+          "will be discarded)", "error");
+      } else if (e.status === 409) {
         S.armed = "overwrite";
         status("a mask without polygons exists: press s again to replace it", "error");
       } else status("save failed: " + e.message, "error");
@@ -309,6 +343,7 @@
     else if (k === "n" || k === "ArrowRight" || k === "PageDown") go(S.index + 1, "n");
     else if (k === "p" || k === "ArrowLeft" || k === "PageUp") go(S.index - 1, "p");
     else if (k === "u") nextUnlabelled();
+    else if (k === "r") go(S.index, "r");
     else if (k === "Enter" || k === "c") closePolygon();
     else if (k === "z" || k === "Backspace") undo();
     else if (k === "m") setMode();
@@ -322,6 +357,12 @@
 
   // ---- start ------------------------------------------------------------------------
   (async function init() {
+    if (!TOKEN) {
+      status("no session token in the URL: open the URL that bvs label printed " +
+        "(http://127.0.0.1:PORT/#token=...)", "error");
+      setState("error");
+      return;
+    }
     try {
       const r = await api("/api/frames");
       S.frames = r.frames;
