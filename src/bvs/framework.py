@@ -26,13 +26,13 @@ from typing import Any
 
 from . import log as bvslog
 from .config import Config
-from .connector import types_compatible
 from .control import MAIN, Control, ModuleHandle
-from .errors import BVSError, ConfigError, ConnectError
+from .errors import BVSError, ConfigError, ConnectError, LoaderError
 from .info import ModuleStats, SystemInfo
 from .loader import Loader
 from .module import Module
 from .modulespec import ModuleSpec, parse_module_spec, specs_from_config
+from .suggest import did_you_mean
 
 log = logging.getLogger("bvs.system")
 
@@ -65,6 +65,9 @@ class BVS:
         if log:
             bvslog.configure(self.config)
         cfg = self.config
+        from .check import raise_or_warn, system_section_problems, unused_section_problems
+
+        raise_or_warn(system_section_problems(cfg), log)  # [bvs] keys, values and ranges
         self.parallelism = cfg.get("bvs", "parallelism", str, "any").lower()
         if self.parallelism not in PARALLELISM:
             e = cfg.entry("bvs", "parallelism")
@@ -81,7 +84,9 @@ class BVS:
         self._thread: threading.Thread | None = None
         self._closed = False
         try:
-            for spec in specs_from_config(cfg):
+            specs = specs_from_config(cfg)
+            raise_or_warn(unused_section_problems(cfg, specs), log)
+            for spec in specs:
                 self._load(spec)
             self.connect_all()
         except BaseException:
@@ -89,14 +94,9 @@ class BVS:
             raise
 
     def _module_path(self) -> list[str]:
-        entry = self.config.entry("bvs", "modulePath")
-        if entry is None:
-            return []
-        values = entry.value if isinstance(entry.value, list) else [entry.value]
-        base = os.path.dirname(os.path.abspath(entry.file)) if os.path.exists(entry.file) \
-            else os.getcwd()
-        dirs = [p.strip() for v in values for p in v.split(":") if p.strip()]
-        return [p if os.path.isabs(p) else os.path.join(base, p) for p in dirs]
+        from .system_options import module_path
+
+        return module_path(self.config)  # each folder relative to the file that named it
 
     # -- modules --------------------------------------------------------------
 
@@ -110,7 +110,10 @@ class BVS:
     def _load(self, spec: ModuleSpec) -> ModuleHandle:
         if spec.id in self.modules:
             raise ConfigError(f"{spec.text!r}: module id {spec.id!r} already loaded")
-        cls = self.loader.load_class(spec.library)
+        try:
+            cls = self.loader.load_class(spec.library)
+        except LoaderError as exc:
+            raise LoaderError(f"{spec.where}: {exc}" if spec.where else str(exc)) from exc
         try:
             instance = cls(spec.id, config=self.config, section=spec.config, info=self.info)
         except BVSError:
@@ -165,33 +168,23 @@ class BVS:
             self._connect_one(handle, inp)
 
     def _connect_one(self, handle: ModuleHandle, inp: str) -> None:
+        from .check import wiring_problem
+
         src_id, out = handle.spec.connections[inp]
         where = f"module {handle.spec.id!r} ({handle.spec.text})"
+        if handle.spec.where:
+            where = f"{handle.spec.where}: {where}"
         me = handle.instance
-        port = me.inputs.get(inp)
-        if port is None:
-            kind = "an output" if inp in me.outputs else "no connector"
-            raise ConnectError(f"{where}: {inp!r} is {kind}, not an input; connectors of "
-                               f"{handle.spec.id}: {me.connector_list()}")
-        src = self.modules.get(src_id)
-        if src is None:
-            raise ConnectError(f"{where}: input {inp!r} names unknown module {src_id!r}; "
-                               f"loaded modules: {', '.join(self.modules) or 'none'}")
-        oport = src.instance.outputs.get(out)
-        if oport is None:
-            kind = "an input" if out in src.instance.inputs else "no connector"
-            raise ConnectError(f"{where}: {src_id}.{out} is {kind}, not an output; connectors "
-                               f"of {src_id}: {src.instance.connector_list()}")
+        problem = wiring_problem(handle.spec, inp, me,
+                                 {k: h.instance for k, h in self.modules.items()},
+                                 self.type_check)
+        if problem is not None:
+            raise ConnectError(problem)
+        port = me.inputs[inp]
+        oport = self.modules[src_id].instance.outputs[out]
         if port.source is not None and port.source is not oport:
             raise ConnectError(f"{where}: input {inp!r} is already connected to "
                                f"{port.source.module.id}.{port.source.name}")
-        if self.type_check and not types_compatible(oport.type, port.type):
-            from .connector import type_name
-
-            raise ConnectError(f"{where}: type mismatch: {src_id}.{out} sends "
-                               f"{type_name(oport.type)}, input {inp!r} expects "
-                               f"{type_name(port.type)} (disable with [bvs] "
-                               "connectorTypeMatching = off)")
         port.source = oport
         port.seen = 0
         if port not in oport.readers:
@@ -251,7 +244,8 @@ class BVS:
             return self.modules[module_id]
         except KeyError:
             raise BVSError(f"no module {module_id!r}; loaded: "
-                           f"{', '.join(self.modules) or 'none'}") from None
+                           f"{', '.join(self.modules) or 'none'}"
+                           f"{did_you_mean(module_id, self.modules)}") from None
 
     def module(self, module_id: str) -> Module:
         """The instance of a loaded module."""

@@ -17,6 +17,7 @@ import importlib
 import importlib.machinery
 import importlib.metadata
 import importlib.util
+import logging
 import os
 import pkgutil
 import sys
@@ -25,6 +26,9 @@ from dataclasses import dataclass
 
 from .errors import LoaderError
 from .module import Module
+from .suggest import did_you_mean
+
+log = logging.getLogger("bvs.loader")
 
 BUILTIN_PACKAGE = "bvs.modules"
 ENTRY_POINT_GROUP = "bvs.modules"
@@ -53,6 +57,7 @@ class Loader:
     def __init__(self, module_path: list[str] | None = None) -> None:
         self.module_path = [os.path.abspath(p) for p in (module_path or [])]
         self._file_modules: dict[str, types.ModuleType] = {}
+        self._warned_shadowed: set[str] = set()
 
     # -- discovery ------------------------------------------------------------
 
@@ -69,6 +74,7 @@ class Loader:
         if library.isidentifier():
             spec = importlib.util.find_spec(f"{BUILTIN_PACKAGE}.{library}")
             if spec is not None:
+                self._warn_shadowed(library)
                 return LibraryRef(library, "builtin", spec.origin or "")
         eps = self._entry_points()
         if library in eps:
@@ -77,7 +83,20 @@ class Loader:
             path = os.path.join(d, f"{library}.py")
             if os.path.isfile(path):
                 return LibraryRef(library, "file", path)
-        raise LoaderError(f"module library {library!r} not found; searched: {self.search_path()}")
+        names = [r.name for r in self.available()]
+        raise LoaderError(f"module library {library!r} not found; searched: "
+                          f"{self.search_path()}{did_you_mean(library, names)}")
+
+    def _warn_shadowed(self, library: str) -> None:
+        """A user library named like a built-in one is never loaded: say so, once."""
+        shadowed = [os.path.join(d, f"{library}.py") for d in self.module_path
+                    if os.path.isfile(os.path.join(d, f"{library}.py"))]
+        if library in self._entry_points():
+            shadowed.append(f"entry point {library!r}")
+        if shadowed and library not in self._warned_shadowed:
+            self._warned_shadowed.add(library)
+            log.warning("%s shadow(s) the built-in module library %r, which is the one "
+                        "loaded; rename the user module", ", ".join(shadowed), library)
 
     def available(self) -> list[LibraryRef]:
         """Every library the loader can find, built-ins first."""
