@@ -162,7 +162,9 @@ def test_tables_have_the_thesis_columns():
     r = json_safe(aggregate(frames, ["Alley", "Car"], {"stereo": "gt", "block_size": 32,
                                                        "max_deviation": np.pi / 8}))
     md = table_md(r)
-    header = "| Name | ∫ROC | ∫PR | F̂0.5 | F0.5 | F̂1 | F1 | Accuracy | Accuracy |"
+    # the thesis' columns; its two "Accuracy" columns are told apart (issue 9)
+    header = ("| Name | ∫ROC | ∫PR | F̂0.5 | F0.5 | F̂1 | F1 | Accuracy (best) | "
+              "Accuracy (fixed) |")
     lines = [ln for ln in md.splitlines() if ln.startswith("| Name")]
     assert len(lines) == 2                                   # figure 4.14 and 4.15
     assert all(" ".join(ln.split()) == header for ln in lines)

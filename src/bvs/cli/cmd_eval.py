@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 
 
@@ -12,7 +13,8 @@ def register(subparsers) -> None:
         description="Runs the ground detection on every labelled frame of DATASET (thesis "
         "layout, see `bvs dataset check`) and writes results.json, table.md, table.csv, "
         "plots/roc_pr_grid.png and examples/ to OUTDIR.")
-    p.add_argument("dataset", metavar="DATASET")
+    p.add_argument("dataset", metavar="DATASET",
+                   help="dataset folder in the thesis layout (see docs/eval.md)")
     p.add_argument("--stereo", choices=("elas", "sgbm", "precomputed", "gt"), default="elas",
                    help="disparity source (default elas, the thesis' StereoELAS settings)")
     p.add_argument("--set", dest="assignments", action="append", default=[],
@@ -26,7 +28,10 @@ def register(subparsers) -> None:
     p.add_argument("--no-cache", action="store_true", help="recompute every frame")
     p.add_argument("--no-plots", action="store_true", help="skip plots and examples")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--out", required=True, metavar="OUTDIR")
+    p.add_argument("--out", required=True, metavar="OUTDIR",
+                   help="output folder (results, tables, plots, cache)")
+    p.add_argument("--json", action="store_true",
+                   help="print a JSON results summary on stdout instead of the x̄ table")
     p.set_defaults(func=_run)
 
 
@@ -37,8 +42,11 @@ def _run(args: argparse.Namespace) -> int:
     res = evaluate(args.dataset, args.out, stereo=args.stereo, workers=args.workers,
                    videos=args.videos, cache=not args.no_cache, plots=not args.no_plots,
                    progress=not args.quiet, **kwargs)
-    m = res["overall"]["mean"]
-    print(f"{res['config']['frames']} frames in {len(res['videos'])} videos: "
-          f"AUC-ROC {m['auc_roc']:.3f}  AUC-PR {m['auc_pr']:.3f}  F0.5 {m['f05_fixed']:.3f}  "
-          f"F1 {m['f1_fixed']:.3f}  accuracy {m['acc_fixed']:.3f}  -> {args.out}/table.md")
+    from ..eval.summary import summary, summary_text
+
+    if args.json:
+        print(json.dumps(summary(res, args.out, plots=not args.no_plots), indent=2,
+                         ensure_ascii=False))
+    else:
+        print(summary_text(res, args.out))
     return 0

@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 
 from .. import ground
-from ..config import TRUE_WORDS
 from ..dataset import Dataset, DatasetError, require
 from .aggregate import aggregate, json_safe
 from .cache import clean_stale
@@ -25,71 +24,43 @@ __all__ = ["evaluate", "parse_settings", "write_report"]
 
 log = logging.getLogger("bvs.eval")
 
-#: ``--set ground.NAME=value`` names (module option spellings accepted too).
-GROUND_NAMES = {
-    "block_size": "block_size", "blocksize": "block_size",
-    "max_deviation": "max_deviation", "maxdeviation": "max_deviation",
-    "max_deviation_degrees": "max_deviation_degrees",
-    "maxdeviationdegrees": "max_deviation_degrees",
-    "min_valid_fraction": "min_valid_fraction", "minvalidfraction": "min_valid_fraction",
-}
-
-
-#: The boolean words of the config syntax (thesis figure 3.2) and their opposites.
-FALSE_WORDS = frozenset({"false", "False", "FALSE", "off", "Off", "OFF", "no", "No", "NO"})
-
-
-def _literal(text: str) -> Any:
-    """A ``--set`` value as bool (the config's words), int, float or text."""
-    word = text.strip()
-    if word in TRUE_WORDS and not word.isdigit():
-        return True
-    if word in FALSE_WORDS:
-        return False
-    for conv in (int, float):
-        try:
-            return conv(text)
-        except ValueError:
-            pass
-    return text.strip()
-
-
 def parse_settings(assignments: list[str] | None, stereo: str = "gt") -> dict[str, Any]:
-    """Turn ``["ground.block_size=16", "elas.disp_max=128"]`` into :func:`evaluate`
-    keyword arguments (``stereo_params`` for ``elas.*`` / ``sgbm.*`` / ``stereo.*``).
+    """Turn ``--set`` texts into typed :func:`evaluate` keyword arguments.
+
+    ``ground.NAME`` (:data:`bvs.ground.PARAMETERS`, either spelling) and the section of
+    the ``stereo`` matcher (``elas.NAME``, ``sgbm.NAME``; see
+    :mod:`bvs.stereo.registry`, going to ``stereo_params``), in the grammar and with the
+    value parser of the config (:func:`bvs.parameters.parse_assignments`).
 
     Examples
     --------
     >>> parse_settings(["ground.blockSize=16", "elas.disp_max=128"], "elas")
     {'block_size': 16, 'stereo_params': {'disp_max': 128}}
     """
-    out: dict[str, Any] = {}
-    params: dict[str, Any] = {}
-    for item in assignments or ():
-        key, sep, value = item.partition("=")
-        section, dot, name = key.strip().partition(".")
-        if not sep or not dot or not name:
-            raise DatasetError(f"--set {item!r}: expected SECTION.NAME=VALUE "
-                               "(e.g. ground.block_size=16, elas.disp_max=128)")
-        section = section.lower()
-        if section == "ground":
-            target = GROUND_NAMES.get(name.lower())
-            if target is None:
-                raise DatasetError(f"--set {item!r}: unknown ground option {name!r}; known: "
-                                   "block_size, max_deviation, max_deviation_degrees, "
-                                   "min_valid_fraction")
-            out[target] = _literal(value)
-        elif section in ("elas", "sgbm", "stereo"):
-            if section != "stereo" and section != stereo:
-                raise DatasetError(f"--set {item!r}: {section} parameters need "
-                                   f"--stereo {section} (got --stereo {stereo})")
-            params[name] = _literal(value)
-        else:
-            raise DatasetError(f"--set {item!r}: unknown section {section!r}; use ground., "
-                               "elas. or sgbm.")
+    from ..parameters import parse_assignments
+    from ..stereo import registry
+
+    sections = {"ground": ground.PARAMETERS}
+    if stereo in registry.names():
+        method = registry.get(stereo)
+        sections[method.section] = method.params
+        unavailable = registry.unavailable_sections(method)
+    else:
+        unavailable = {sec: f"{sec} parameters are for a stereo matcher as --stereo, not "
+                       f"--stereo {stereo}" for sec in registry.sections()}
+    typed = parse_assignments(assignments or (), sections, unavailable)
+    out: dict[str, Any] = dict(typed.pop("ground"))
+    params = next(iter(typed.values()), {})
     if params:
         out["stereo_params"] = params
     return out
+
+
+def _default_preset(stereo: str) -> str | None:
+    """The preset the matcher ran with (its registry default), None for the others."""
+    from ..stereo import registry
+
+    return registry.get(stereo).default_preset if stereo in registry.names() else None
 
 
 def _worker(args: tuple) -> FrameResult:
@@ -122,14 +93,17 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         (per-frame figures), ``plots/roc_pr_grid.png``, ``examples/`` and the per-frame
         ``cache/``.
         Without it nothing is written (and nothing cached).
-    stereo : {"elas", "sgbm", "precomputed", "gt"}
-        Disparity source: ELAS with the thesis' StereoELAS settings, OpenCV SGBM
-        3-way, ``meta/disparities`` or ``meta/gt_disparity``.
+    stereo : str
+        Disparity source: a matcher of :mod:`bvs.stereo.registry` (``elas`` with its
+        default preset, the thesis' StereoELAS settings; ``sgbm``, ``sgbm3way``, ``bm``,
+        ...), ``precomputed`` (``meta/disparities``) or ``gt`` (``meta/gt_disparity``).
     block_size, max_deviation, min_valid_fraction : ground detection settings
         (:func:`bvs.ground.detect`); ``max_deviation`` is also the fixed threshold of
-        F0.5, F1 and accuracy. ``max_deviation_degrees`` overrides it when given.
+        F0.5, F1 and accuracy. ``max_deviation_degrees`` overrides it when > 0.
     stereo_params : dict, optional
-        Parameter overrides for ELAS (:class:`bvs.elas.Params` names) or SGBM.
+        Typed parameters of the matcher (its registry entry's ``params``, e.g.
+        :class:`bvs.elas.Params` names for ELAS); text is parsed by
+        :func:`parse_settings`.
     videos : list of str, optional
         Only these videos (default: all of the dataset).
     workers : int
@@ -151,8 +125,7 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     """
     if stereo not in SOURCES:
         raise DatasetError(f"unknown stereo source {stereo!r}; one of {', '.join(SOURCES)}")
-    if max_deviation_degrees is not None:
-        max_deviation = float(np.deg2rad(max_deviation_degrees))
+    max_deviation = ground.max_deviation(max_deviation, max_deviation_degrees)
     settings = Settings(stereo=stereo, block_size=int(block_size),
                         max_deviation=float(max_deviation),
                         min_valid_fraction=float(min_valid_fraction),
@@ -187,7 +160,7 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         "min_valid_fraction": settings.min_valid_fraction,
         "fixed_threshold": settings.max_deviation,
         "stereo_params": settings.stereo_params,
-        "elas_preset": "thesis" if stereo == "elas" else None,
+        "elas_preset": _default_preset(stereo),
         "dataset": str(root.resolve()), "videos": names, "frames": len(results),
         "threshold_sweep": "every distinct critical-threshold value",
         "auc_roc_rule": "trapezoid", "auc_pr_rule": "step (average precision)",
@@ -239,9 +212,11 @@ def write_report(results: dict[str, Any], frames: list[FrameResult], dataset: Da
               for r in frames]
     (out / "frames.csv").write_text("\n".join(lines) + "\n")
     if plots:
-        from .plots import plot_examples, plot_roc_pr_grid
+        from .plots import figure_title, plot_examples, plot_roc_pr_grid
 
         cfg = results["config"]
-        plot_roc_pr_grid(frames, cfg["videos"], out / "plots" / "roc_pr_grid.png")
+        title = figure_title(cfg)
+        plot_roc_pr_grid(frames, cfg["videos"], out / "plots" / "roc_pr_grid.png",
+                         title=title)
         plot_examples(frames, dataset, out / "examples", cfg["block_size"],
-                      cfg["max_deviation"])
+                      cfg["max_deviation"], title=title)
