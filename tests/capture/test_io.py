@@ -1,6 +1,7 @@
 """CaptureCV and bvs.capture with real OpenCV file I/O in a temporary folder."""
 
 import logging
+import os
 
 import cv2
 import numpy as np
@@ -256,3 +257,98 @@ def test_mode_from_section_name():
     w = CaptureCV("vid", section="video_writer", numNodes=2)
     assert w.mode == "record" and {"in1", "in2"} <= set(w.inputs) and "out1" not in w.outputs
     assert mode_from_section("cameras") == "camera"
+
+
+def one_line(exc_info, module_id, option):
+    """A user error: one line naming the module and the option."""
+    from bvs.errors import ModuleConfigError
+
+    msg = str(exc_info.value)
+    assert isinstance(exc_info.value, ModuleConfigError), repr(exc_info.value)
+    assert "\n" not in msg and f"'{module_id}'" in msg and option in msg, msg
+    return msg
+
+
+def test_bad_fourcc_fails_in_setup(tmp_path):
+    rec = CaptureCV("rec", mode="record", videoFiles=[str(tmp_path / "v.avi")],
+                    recordFOURCC="XXXX")
+    with pytest.raises(BVSError) as e:
+        rec.setup()
+    assert "'XXXX'" in one_line(e, "rec", "recordFOURCC")
+    assert list(tmp_path.iterdir()) == []             # the probe left nothing behind
+    # a codec that exists but not in this container, and a container no codec writes
+    rec = CaptureCV("rec", mode="record", videoFiles=[str(tmp_path / "v.mp4")],
+                    recordFOURCC="HFYU")
+    with pytest.raises(BVSError) as e:
+        rec.setup()
+    assert ".mp4" in one_line(e, "rec", "recordFOURCC")
+    rec = CaptureCV("rec", mode="record", videoFiles=[str(tmp_path / "v.nosuchformat")])
+    with pytest.raises(BVSError) as e:
+        rec.setup()
+    assert "v.nosuchformat" in one_line(e, "rec", "videoFiles")
+    with pytest.raises(BVSError) as e:
+        CaptureCV("rec", mode="record", videoFiles=["x.avi"], recordFOURCC="FFV").setup()
+    one_line(e, "rec", "recordFOURCC")
+    # a good codec passes setup and writes nothing until the first frame
+    rec = CaptureCV("rec", mode="record", videoFiles=[str(tmp_path / "ok.avi")])
+    rec.setup()
+    assert not (tmp_path / "ok.avi").exists()
+    rec.teardown()
+
+
+def test_sources_that_do_not_open_are_one_line(tmp_path):
+    (tmp_path / "garbage.avi").write_bytes(b"not a video" * 100)
+    cases = [(dict(mode="camera", cameraIndex=["99"]), "cameraIndex", "'99'"),
+             (dict(mode="camera", cameraIndex=[str(tmp_path / "cam.mjpg")]), "cameraIndex",
+              "cam.mjpg"),
+             (dict(mode="camera", numNodes=2, cameraIndex=["0"]), "cameraIndex", "1 entries"),
+             (dict(mode="video", videoFiles=[str(tmp_path / "garbage.avi")]), "videoFiles",
+              "garbage.avi"),
+             (dict(mode="video", videoFiles=[str(tmp_path / "missing.avi")]), "videoFiles",
+              "missing.avi"),
+             (dict(mode="image", imageFiles=[str(tmp_path / "i_{FRAME}.png")]), "imageFiles",
+              "i_00000.png")]
+    for opts, option, detail in cases:
+        cap = CaptureCV("cap", **opts)
+        with pytest.raises(BVSError) as e:
+            cap.setup()
+        assert detail in one_line(e, "cap", option), opts
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_writer_failing_mid_run_raises(tmp_path):
+    """A recording onto a full disk (/dev/full) raises in execute(), not drops frames."""
+    os.symlink("/dev/full", tmp_path / "full.avi")
+    rec = CaptureCV("rec", mode="record", videoFiles=[str(tmp_path / "full.avi")])
+    rec.setup()                                       # the codec is fine
+    src = bvs.connector.OutputPort("out", np.ndarray)
+    rec.in1.source = src
+    rng = np.random.default_rng(0)
+    with pytest.raises(BVSError, match="full.avi"):
+        for _ in range(500):
+            src.send((rng.random((48, 64, 3)) * 255).astype(np.uint8))
+            rec.execute()
+    rec.teardown()
+
+
+def test_bvs_run_with_a_bad_fourcc_exits_non_zero_with_one_line(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    cv2.imwrite(str(tmp_path / "f_00000.png"), np.zeros((8, 8, 3), np.uint8))
+    (tmp_path / "r.conf").write_text(
+        "[bvs]\nmodules = cap(CaptureCV.images)\nmodules += rec(CaptureCV.recorder).in1(cap.out1)\n"
+        "logStatistics = off\n"
+        "[images]\nmode = image\nimageFiles = f_{FRAME}.png\n"
+        "[recorder]\nmode = record\nvideoFiles = out.avi\nrecordFOURCC = XXXX\n")
+    script = Path(sys.executable).parent / "bvs"
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
+    p = subprocess.run([*cmd, "run", "r.conf", "--no-shell"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode != 0, p.stderr
+    assert "Traceback" not in p.stdout + p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, p.stderr
+    assert "'rec'" in lines[0] and "recordFOURCC" in lines[0] and "XXXX" in lines[0]
+    assert not (tmp_path / "out.avi").exists()

@@ -22,10 +22,12 @@ from .calibrate import (
 )
 from .guide import CalibrationGuide, serpentine_order
 from .patterns import PATTERNS, Detection, PatternSpec, detect, detect_two_stage, render_pattern
+from .session import CalibrationSession, StepResult
 from .shots import SHOT_PATTERN, draw_grid_overlay, load_shots, save_shot
 
 __all__ = [
-    "PATTERNS", "REQUIRED_KEYS", "SHOT_PATTERN", "CalibrationGuide", "CameraCalibration",
+    "PATTERNS", "REQUIRED_KEYS", "SHOT_PATTERN", "CalibrationGuide", "CalibrationSession",
+    "CameraCalibration", "StepResult",
     "Detection", "PatternSpec", "StereoCalibration", "StereoReport", "calibrate_camera",
     "calibrate_single", "calibrate_stereo", "detect", "detect_two_stage", "draw_grid_overlay",
     "load_calibration", "load_shots", "pair_detections", "rectify_maps", "rectify_pair",

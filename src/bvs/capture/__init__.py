@@ -7,10 +7,12 @@ Sources (``open`` / ``read() -> FrameSet | None`` / ``close``): :class:`ImageSeq
 """
 
 from .pattern import expand_pattern, node_patterns
-from .sinks import LOSSLESS_FOURCCS, ImageSink, VideoSink, lossless_fourcc
+from .quiet import opencv_messages
+from .sinks import LOSSLESS_FOURCCS, ImageSink, VideoSink, lossless_fourcc, probe_video_writer
 from .sources import CameraSource, FrameSet, ImageSequenceSource, VideoSource, read_all
 
 __all__ = [
     "LOSSLESS_FOURCCS", "CameraSource", "FrameSet", "ImageSequenceSource", "ImageSink",
-    "VideoSink", "VideoSource", "expand_pattern", "lossless_fourcc", "node_patterns", "read_all",
+    "VideoSink", "VideoSource", "expand_pattern", "lossless_fourcc", "node_patterns",
+    "opencv_messages", "probe_video_writer", "read_all",
 ]

@@ -3,21 +3,26 @@
 A :class:`VideoSink` opens its ``cv2.VideoWriter`` lazily at the first frame, so the
 size need not be configured, and must be closed (the CaptureCV module does it in
 ``teardown``, which the framework also runs on Ctrl-C / SIGTERM) so the container
-index is written and the file plays.
+index is written and the file plays. Whether the codec and container work at all is
+known before that: :meth:`VideoSink.check_codec` opens a tiny probe writer in a
+temporary folder (:func:`probe_video_writer`). A frame the writer refuses later (disk
+full, encoder failure) raises instead of being dropped.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import tempfile
 
 import cv2
 import numpy as np
 
 from ..errors import BVSError
 from .pattern import expand_pattern
+from .quiet import opencv_messages
 
-__all__ = ["ImageSink", "VideoSink", "lossless_fourcc"]
+__all__ = ["ImageSink", "VideoSink", "lossless_fourcc", "probe_video_writer"]
 
 _log = logging.getLogger("bvs.capture")
 
@@ -28,6 +33,42 @@ LOSSLESS_FOURCCS = ("FFV1", "HFYU", "png ")
 def lossless_fourcc(fourcc: str) -> bool:
     """Whether ``fourcc`` is one of the lossless codecs (FFV1, HuffYUV, PNG)."""
     return fourcc in LOSSLESS_FOURCCS
+
+
+def probe_video_writer(extension: str, fourcc: str, fps: float = 25.0, color: bool = True,
+                       size: tuple[int, int] = (64, 48)) -> str | None:
+    """Whether this OpenCV/FFmpeg build writes ``fourcc`` video into ``extension`` files.
+
+    Opens a ``cv2.VideoWriter`` for a ``size`` (w, h) probe file in a temporary folder,
+    writes one black frame and removes it. Returns ``None`` when that worked, else the
+    reason (FFmpeg's own words when it gave some).
+
+    Examples
+    --------
+    >>> probe_video_writer(".avi", "FFV1") is None
+    True
+    >>> "XXXX" in probe_video_writer(".avi", "XXXX")
+    True
+    """
+    if len(fourcc) != 4:
+        return f"a FOURCC has four characters, not {fourcc!r}"
+    if not extension:
+        return "the file name has no extension, so the container is unknown (e.g. .avi)"
+    w, h = size
+    with tempfile.TemporaryDirectory(prefix="bvs-probe-") as d:
+        path = os.path.join(d, "probe" + extension)
+        with opencv_messages() as msgs:
+            wr = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*fourcc), fps, (w, h), color)
+            ok = wr.isOpened()
+            if ok:
+                frame = np.zeros((h, w, 3) if color else (h, w), np.uint8)
+                ok = bool(wr.write(frame) is not False)
+            wr.release()
+    if ok:
+        return None
+    why = "; ".join(m for m in msgs if m)
+    return (f"this OpenCV/FFmpeg build cannot write codec {fourcc!r} into {extension} files"
+            + (f" ({why})" if why else ""))
 
 
 def _to_bgr8(img: np.ndarray, color: bool) -> np.ndarray:
@@ -81,21 +122,55 @@ class VideoSink:
             except OSError as e:
                 raise BVSError(f"cannot create folder for video file {f}: {e}") from None
 
+    def codec_problem(self) -> tuple[str, str] | None:
+        """What keeps the files from being written, found before the first frame: ``None``,
+        or ``(culprit, message)`` with culprit ``"fourcc"`` (the codec does not go into
+        this container) or ``"files"`` (no codec goes into it: a missing or unknown
+        extension). Probed once per extension with :func:`probe_video_writer`."""
+        for ext in sorted({os.path.splitext(f)[1].lower() for f in self.files}):
+            why = probe_video_writer(ext, self.fourcc, self.fps, self.color)
+            if why is None:
+                continue
+            name = next(f for f in self.files if os.path.splitext(f)[1].lower() == ext)
+            if not ext or (self.fourcc != "MJPG" and
+                           probe_video_writer(ext, "MJPG", self.fps, self.color) is not None):
+                return "files", f"{name}: no video codec writes {ext or 'extension-less'} files"
+            return "fourcc", f"{why}; file {name}"
+        return None
+
+    def check_codec(self) -> None:
+        """Raise :class:`~bvs.errors.BVSError` with :meth:`codec_problem`'s message."""
+        problem = self.codec_problem()
+        if problem is not None:
+            raise BVSError(problem[1])
+
     def write(self, node: int, img: np.ndarray) -> None:
-        """Append ``img`` to the file of 0-based ``node`` (opening it at the first frame)."""
+        """Append ``img`` to the file of 0-based ``node`` (opening it at the first frame).
+
+        Raises
+        ------
+        BVSError
+            When the writer does not open for this frame size, the size changes, or the
+            backend refuses the frame (disk full, encoder error): nothing is dropped
+            silently.
+        """
         frame = _to_bgr8(img, self.color)
         h, w = frame.shape[:2]
         if self.writers[node] is None:
-            wr = cv2.VideoWriter(self.files[node], cv2.VideoWriter_fourcc(*self.fourcc),
-                                 self.fps, (w, h), self.color)
+            with opencv_messages() as msgs:
+                wr = cv2.VideoWriter(self.files[node], cv2.VideoWriter_fourcc(*self.fourcc),
+                                     self.fps, (w, h), self.color)
             if not wr.isOpened():
+                why = "; ".join(msgs)
                 raise BVSError(f"cannot open video writer for {self.files[node]} "
-                               f"(codec {self.fourcc!r}, {w}x{h})")
+                               f"(codec {self.fourcc!r}, {w}x{h})" + (f": {why}" if why else ""))
             self.writers[node], self.sizes[node] = wr, (w, h)
         elif self.sizes[node] != (w, h):
             raise BVSError(f"frame size {w}x{h} differs from {self.sizes[node][0]}x"
                            f"{self.sizes[node][1]} of the video {self.files[node]} being written")
-        self.writers[node].write(frame)
+        if self.writers[node].write(frame) is False:
+            raise BVSError(f"video writer refused frame {self.frames[node]} of "
+                           f"{self.files[node]} (disk full, or the encoder failed)")
         self.frames[node] += 1
 
     def close(self) -> None:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import BVSError
 from .pattern import expand_pattern
+from .quiet import opencv_messages
 
 __all__ = ["CameraSource", "FrameSet", "ImageSequenceSource", "VideoSource", "read_all"]
 
@@ -198,11 +199,12 @@ class VideoSource(_CaptureSource):
             if "://" not in f and not os.path.isfile(f):
                 problem = f"video file not found: {f}"
             else:
-                cap = cv2.VideoCapture(f)
+                with opencv_messages() as msgs:
+                    cap = cv2.VideoCapture(f)
                 if cap.isOpened():
                     self.caps.append(cap)
                     continue
-                problem = f"cannot open video file: {f}"
+                problem = f"cannot open video file: {f}" + _reason(msgs)
             self.close()  # release the files already opened
             raise BVSError(problem)
         self.counter = 0
@@ -238,10 +240,12 @@ class CameraSource(_CaptureSource):
 
     def open(self) -> None:
         for d in self.devices:
-            cap = cv2.VideoCapture(int(d)) if d.lstrip("-").isdigit() else cv2.VideoCapture(d)
+            with opencv_messages() as msgs:
+                cap = cv2.VideoCapture(int(d)) if d.lstrip("-").isdigit() else \
+                    cv2.VideoCapture(d)
             if not cap.isOpened():
                 self.close()
-                raise BVSError(f"cannot open camera {d!r} (device index or URL)")
+                raise BVSError(f"cannot open camera {d!r} (device index or URL)" + _reason(msgs))
             if self.width > 0:
                 cap.set(cv2.CAP_PROP_FRAME_WIDTH, self.width)
             if self.height > 0:
@@ -250,6 +254,11 @@ class CameraSource(_CaptureSource):
                 cap.set(cv2.CAP_PROP_FPS, self.fps)
             self.caps.append(cap)
         self.counter = 0
+
+
+def _reason(msgs: list[str]) -> str:
+    """OpenCV's explanation, as a suffix of a one-line error (empty when it gave none)."""
+    return f": {'; '.join(msgs)}" if msgs else ""
 
 
 def read_all(source) -> list[FrameSet]:

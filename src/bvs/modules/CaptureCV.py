@@ -14,6 +14,8 @@ figure 4.1 reads unchanged: ``cap(CaptureCV.video)`` reads videos and
 
 from __future__ import annotations
 
+import re
+
 import cv2
 import numpy as np
 
@@ -26,10 +28,13 @@ from bvs.capture import (
     VideoSource,
     node_patterns,
 )
-from bvs.errors import BVSError
+from bvs.errors import BVSError, ModuleConfigError
 
 READ_MODES = ("camera", "video", "image")
 WRITE_MODES = ("record", "save")
+#: The option naming the device or files of each mode (what a failed open is about).
+_FILE_OPTION = {"camera": "cameraIndex", "video": "videoFiles", "image": "imageFiles",
+                "record": "videoFiles", "save": "imageFiles"}
 
 
 def mode_from_section(section: str) -> str:
@@ -60,24 +65,28 @@ class CaptureCV(bvs.Module):
                       "auto: from the config section name", choices=("auto",) + READ_MODES +
                       WRITE_MODES, mutable=False)
     numNodes = bvs.Option(int, 1, "number of nodes: outputs out1..N or inputs in1..N",
-                          mutable=False)
+                          mutable=False, min=1)
     cameraIndex = bvs.Option(list[str], [], "per node: device index or stream URL "
                              "(default 0..N-1)", mutable=False)
-    cameraWidth = bvs.Option(int, 0, "requested camera width (0: driver default)", mutable=False)
+    cameraWidth = bvs.Option(int, 0, "requested camera width (0: driver default)", mutable=False,
+                             min=0)
     cameraHeight = bvs.Option(int, 0, "requested camera height (0: driver default)",
-                              mutable=False)
+                              mutable=False, min=0)
     cameraFPS = bvs.Option(float, 0.0, "requested camera frame rate (0: driver default)",
-                           mutable=False)
+                           mutable=False, min=0)
     videoFiles = bvs.Option(list[str], [], "video file per node (or one with {NODE}); "
-                            "read in video mode, written in record mode", mutable=False)
+                            "read in video mode, written in record mode", mutable=False,
+                            path=True)
     imageFiles = bvs.Option(list[str], [], "image pattern per node (or one with {NODE}); "
-                            "placeholders {FRAME} {NODE} {FOLDER}", mutable=False)
+                            "placeholders {FRAME} {NODE} {FOLDER}", mutable=False, path=True)
     folder = bvs.Option(str, "", "replacement of {FOLDER} in file names", mutable=False)
-    frameNumberPadding = bvs.Option(int, 5, "digits of {FRAME}", mutable=False)
-    counterStart = bvs.Option(int, 0, "first frame number (image/save modes)", mutable=False)
+    frameNumberPadding = bvs.Option(int, 5, "digits of {FRAME}", mutable=False, min=0)
+    counterStart = bvs.Option(int, 0, "first frame number (image/save modes)", mutable=False,
+                              min=0)
     counterEnd = bvs.Option(int, -1, "last frame number, inclusive (-1: until a file is "
-                            "missing)", mutable=False)
-    stepSize = bvs.Option(int, 1, "frame number increment (image/save modes)", mutable=False)
+                            "missing)", mutable=False, min=-1)
+    stepSize = bvs.Option(int, 1, "frame number increment (image/save modes)", mutable=False,
+                          min=1)
     loop = bvs.Option(bool, False, "restart at the beginning after the last frame "
                       "(video/image modes)", mutable=False)
     recordFOURCC = bvs.Option(str, "FFV1", "codec of recorded videos (FFV1 lossless, MJPG, "
@@ -107,12 +116,30 @@ class CaptureCV(bvs.Module):
     # -- lifecycle --------------------------------------------------------------
 
     def setup(self) -> None:
+        """Open the source or sink; a user error is a one-line
+        :class:`~bvs.errors.ModuleConfigError` naming the option (a camera or file that
+        does not open, a codec the video writer refuses), raised here, before round 0."""
+        try:
+            part = self._make_part()
+        except BVSError as e:
+            raise ModuleConfigError(self.id, self._option_in(str(e)), str(e)) from None
+        try:
+            part.open()
+        except BVSError as e:
+            raise ModuleConfigError(self.id, _FILE_OPTION[self.mode], str(e)) from None
+        if isinstance(part, VideoSink):
+            problem = part.codec_problem()
+            if problem is not None:
+                culprit, message = problem
+                raise ModuleConfigError(
+                    self.id, "recordFOURCC" if culprit == "fourcc" else "videoFiles", message)
+
+    def _make_part(self):
         n, m = self.numNodes, self.mode
         if m == "camera":
             devices = self.cameraIndex or [str(i) for i in range(n)]
             if len(devices) != n:
-                raise BVSError(f"module {self.id!r}: cameraIndex has {len(devices)} entries "
-                               f"for {n} nodes")
+                raise BVSError(f"cameraIndex has {len(devices)} entries for {n} nodes")
             self.source = CameraSource(devices, self.cameraWidth, self.cameraHeight,
                                        self.cameraFPS, log=self.log)
         elif m == "video":
@@ -132,7 +159,15 @@ class CaptureCV(bvs.Module):
             pats = node_patterns(self.imageFiles, n, f"{self.section}.imageFiles")
             self.sink = ImageSink(pats, self.counterStart, self.stepSize,
                                   self.frameNumberPadding, self.folder)
-        (self.source or self.sink).open()
+        return self.source or self.sink
+
+    def _option_in(self, message: str) -> str:
+        """The option a core error is about: the first camelCase option named in it (the
+        cores word their errors with the option names), else the mode's file option."""
+        for opt in self.declared_options():
+            if opt.name != opt.name.lower() and re.search(rf"\b{opt.name}\b", message):
+                return opt.name
+        return _FILE_OPTION[self.mode]
 
     def execute(self) -> bvs.Status:
         if self.source is not None:
