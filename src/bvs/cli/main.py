@@ -14,7 +14,7 @@ from ..errors import BVSError
 
 # Subcommand modules, in the order of ``bvs --help``.
 COMMANDS = ("run", "config", "modules", "new_module", "stereo", "eval", "dataset", "sim",
-            "label")
+            "label", "bag")
 
 
 def build_parser() -> argparse.ArgumentParser:
