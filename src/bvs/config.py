@@ -230,7 +230,7 @@ def resolve_path(text: str, base_dir: str | None) -> str:
     if not text or not base_dir or "://" in text:
         return text
     path = os.path.expanduser(text)
-    return path if os.path.isabs(path) else os.path.join(base_dir, path)
+    return path if os.path.isabs(path) else os.path.normpath(os.path.join(base_dir, path))
 
 
 def convert(value: Value, tp: Any, what: str = "option") -> Any:

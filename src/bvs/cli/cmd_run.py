@@ -5,8 +5,9 @@ from __future__ import annotations
 import signal
 import sys
 
+from ..check import check_config
 from ..framework import BVS
-from .common import add_config_arguments, load_config
+from .common import add_config_arguments, load_config, non_negative_int
 
 
 class _Terminated(BaseException):
@@ -18,12 +19,21 @@ def register(sub) -> None:
     add_config_arguments(p)
     p.add_argument("--no-shell", action="store_true",
                    help="run headless until SHUTDOWN, --rounds, Ctrl-C or SIGTERM")
-    p.add_argument("--rounds", type=int, default=None, help="stop after N rounds (headless)")
+    p.add_argument("--rounds", type=non_negative_int, default=None,
+                   help="stop after N rounds (headless)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     cfg = load_config(args)
+    # What `bvs config CONF --check` finds, before anything is set up: all errors at once.
+    problems = check_config(cfg)
+    if any(p.severity == "error" for p in problems):
+        for p in problems:
+            print(f"bvs run: {p}", file=sys.stderr)
+        print("bvs run: nothing was started; `bvs config CONF --check` lists these problems",
+              file=sys.stderr)
+        return 2
     system = BVS(config=cfg)
     try:
         if args.no_shell:

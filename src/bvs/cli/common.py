@@ -23,7 +23,7 @@ def add_config_arguments(p: argparse.ArgumentParser, required: bool = True) -> N
                    help="colon-separated overrides (the original BVS spelling)")
 
 
-def _split_bvs_options(text: str) -> list[str]:
+def split_bvs_options(text: str) -> list[str]:
     # Colons separate assignments; a colon inside a value would split it, as in the original.
     return [a for a in text.split(":") if a.strip()]
 
@@ -34,6 +34,36 @@ def load_config(args: argparse.Namespace) -> Config:
         raise ConfigError("no config file given (CONF or --bvs.config=FILE)")
     cfg = Config.from_file(path)
     for text in args.bvs_options:
-        cfg.apply_overrides(_split_bvs_options(text), "--bvs.options")
+        cfg.apply_overrides(split_bvs_options(text), "--bvs.options")
     cfg.apply_overrides(args.overrides, "--set")
     return cfg
+
+
+def _whole_number(text: str, low: int, what: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < low:
+        raise argparse.ArgumentTypeError(f"{text!r} is not {what}")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    """argparse ``type=`` for counts that may be 0 (``--rounds``, ``--start``).
+
+    Examples
+    --------
+    >>> non_negative_int("3")
+    3
+    >>> non_negative_int("-1")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: '-1' is not a whole number >= 0
+    """
+    return _whole_number(text, 0, "a whole number >= 0")
+
+
+def positive_int(text: str) -> int:
+    """argparse ``type=`` for counts of at least 1 (``--workers``, ``--step``)."""
+    return _whole_number(text, 1, "a whole number >= 1")

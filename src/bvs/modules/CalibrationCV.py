@@ -50,24 +50,27 @@ class CalibrationCV(bvs.Module):
     pattern = bvs.Option(str, "chessboard", "chessboard, circles, acircles or charuco",
                          choices=PATTERNS, mutable=False)
     gridX = bvs.Option(int, 9, "pattern points per row (charuco: squares per row)",
-                       mutable=False)
-    gridY = bvs.Option(int, 6, "pattern rows (charuco: squares per column)", mutable=False)
+                       mutable=False, min=1)
+    gridY = bvs.Option(int, 6, "pattern rows (charuco: squares per column)", mutable=False,
+                       min=1)
     gridBlobSize = bvs.Option(float, 0.025, "square edge or circle spacing in metres",
-                              mutable=False)
+                              mutable=False, min=0)
     charucoDictionary = bvs.Option(str, "DICT_5X5_100", "ArUco dictionary of the ChArUco "
                                    "board", mutable=False)
     numNodes = bvs.Option(int, 2, "1 (single camera) or 2 (stereo pair)", choices=(1, 2),
                           mutable=False)
-    directory = bvs.Option(str, "calibration", "folder of the calibration file", mutable=False)
+    directory = bvs.Option(str, "calibration", "folder of the calibration file", mutable=False,
+                           path=True)
     calibrationFile = bvs.Option(str, "stereoCalibration.yml", "calibration file name in "
                                  "directory (OpenCV YAML)", mutable=False)
     shotDirectory = bvs.Option(str, "", "folder of saved shots (default directory/shots)",
-                               mutable=False)
-    autoShotDelay = bvs.Option(float, 1.0, "seconds between automatic shots (0: manual)")
-    numDetections = bvs.Option(int, 20, "shots to take without the guide")
+                               mutable=False, path=True)
+    autoShotDelay = bvs.Option(float, 1.0, "seconds between automatic shots (0: manual)",
+                               min=0)
+    numDetections = bvs.Option(int, 20, "shots to take without the guide", min=1)
     useCalibrationGuide = bvs.Option(bool, False, "guide shots through 3x3 image sectors",
                                      mutable=False)
-    sectorDetections = bvs.Option(int, 3, "shots per guide sector", mutable=False)
+    sectorDetections = bvs.Option(int, 3, "shots per guide sector", mutable=False, min=1)
     saveImages = bvs.Option(bool, False, "save accepted shots to shotDirectory")
     useSavedImages = bvs.Option(bool, False, "calibrate from the saved shots, then SHUTDOWN",
                                 mutable=False)
@@ -75,7 +78,7 @@ class CalibrationCV(bvs.Module):
     addGridOverlay = bvs.Option(bool, False, "draw horizontal lines on the outputs")
     fisheye = bvs.Option(bool, False, "use the fisheye camera model", mutable=False)
     maxViewError = bvs.Option(float, 1.0, "reject views with RMS reprojection error above "
-                              "this (px; 0: keep all)", mutable=False)
+                              "this (px; 0: keep all)", mutable=False, min=0)
     rectifyAlpha = bvs.Option(float, 0.0, "stereoRectify alpha: 0 valid pixels only, 1 all "
                               "source pixels", mutable=False)
     detectionScale = bvs.Option(float, 0.5, "scale of the fast live detection pass",

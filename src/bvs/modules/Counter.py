@@ -9,7 +9,7 @@ class Counter(bvs.Module):
     out = bvs.Output(int, doc="the current count")
     start = bvs.Option(int, 0, "first value")
     step = bvs.Option(int, 1, "increment per round")
-    limit = bvs.Option(int, 0, "number of values before SHUTDOWN (0: endless)")
+    limit = bvs.Option(int, 0, "number of values before SHUTDOWN (0: endless)", min=0)
 
     def setup(self) -> None:
         self.count = 0

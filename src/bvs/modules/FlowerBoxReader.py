@@ -8,6 +8,8 @@ it. After the last frame of the last video ``execute()`` returns SHUTDOWN.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 import bvs
@@ -25,11 +27,11 @@ class FlowerBoxReader(bvs.Module):
     label = bvs.Output(np.ndarray, name="section", doc="label, uint8 0/255")
     disparity = bvs.Output(np.ndarray, doc="disparity, float32, invalid -10")
 
-    directory = bvs.Option(str, "", "dataset folder DIR", mutable=False)
+    directory = bvs.Option(str, "", "dataset folder DIR", mutable=False, path=True)
     videoList = bvs.Option(list[str], [], "videos to play (default: videos.txt or all)",
                            mutable=False)
-    counterStart = bvs.Option(int, 30, "first frame number")
-    stepSize = bvs.Option(int, 5, "frame number step")
+    counterStart = bvs.Option(int, 30, "first frame number", min=0)
+    stepSize = bvs.Option(int, 5, "frame number step", min=1)
     disparitySource = bvs.Option(str, "precomputed", "meta/disparities (precomputed) or "
                                  "meta/gt_disparity (gt)", choices=("precomputed", "gt"))
 
@@ -62,22 +64,23 @@ class FlowerBoxReader(bvs.Module):
             return bvs.Status.SHUTDOWN
         video, frame = pos
         ds = self.dataset
-        self.imgCounter.send(frame)
-        self.videoSequence.send(video)
+        stamp = time.time_ns()  # capture stamp of everything read for this frame
+        self.imgCounter.send(frame, stamp=stamp)
+        self.videoSequence.send(video, stamp=stamp)
         if self.imgL.active:
-            self.imgL.send(ds.left(video, frame))
+            self.imgL.send(ds.left(video, frame), stamp=stamp)
         if self.imgR.active:
-            self.imgR.send(ds.right(video, frame))
+            self.imgR.send(ds.right(video, frame), stamp=stamp)
         if self.label.active:
             if layout.label_path(ds.root, video, frame).is_file():   # unlabelled: no send
-                self.label.send(ds.label(video, frame).astype(np.uint8) * 255)
+                self.label.send(ds.label(video, frame).astype(np.uint8) * 255, stamp=stamp)
         if self.disparity.active:
             gt = self.disparitySource == "gt"
             path = (layout.gt_disparity_path if gt else layout.disparity_path)(ds.root, video,
                                                                               frame)
             if path.is_file():
                 self.disparity.send(ds.gt_disparity(video, frame) if gt
-                                    else ds.disparity(video, frame))
+                                    else ds.disparity(video, frame), stamp=stamp)
             else:
                 self.log.debug("%s: no disparity for this frame", path)
         return bvs.Status.OK
