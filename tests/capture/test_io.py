@@ -349,6 +349,10 @@ def test_bvs_run_with_a_bad_fourcc_exits_non_zero_with_one_line(tmp_path):
     assert p.returncode != 0, p.stderr
     assert "Traceback" not in p.stdout + p.stderr
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1, p.stderr
-    assert "'rec'" in lines[0] and "recordFOURCC" in lines[0] and "XXXX" in lines[0]
+    errors = [ln for ln in lines if "recordFOURCC" in ln]
+    assert len(errors) == 1, p.stderr
+    assert "'rec'" in errors[0] and "XXXX" in errors[0]
+    # nothing else but at most a one-line run summary (no OpenCV/FFmpeg chatter)
+    others = [ln for ln in lines if ln not in errors]
+    assert len(others) <= 1 and all(ln.startswith("bvs") for ln in others), p.stderr
     assert not (tmp_path / "out.avi").exists()

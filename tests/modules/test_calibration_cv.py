@@ -205,60 +205,45 @@ def test_single_node(tmp_path, shots):
     assert abs(mod.calib.camera_matrix_1[0, 0] - 520) < 5.2
 
 
-def one_line_naming(exc_info, option):
-    """The error is one line naming the module ('calib') and the option."""
-    msg = str(exc_info.value)
-    assert isinstance(exc_info.value, ModuleConfigError)
+def setup_error(tmp_path, option, **kw):
+    """Set up a module made with ``kw``; the error must be one line naming the module
+    ('calib') and ``option``. Returns the message."""
+    mod = make(tmp_path, **kw)
+    with pytest.raises(BVSError) as e:
+        mod.setup()
+    msg = str(e.value)
+    assert isinstance(e.value, ModuleConfigError)
     assert "\n" not in msg and "'calib'" in msg and option in msg, msg
     return msg
 
 
-def test_user_errors_fail_in_setup_as_one_line(tmp_path, shots):
+@pytest.mark.parametrize("count,grid,expected", [
+    (0, 9, "no saved calibration shots"),
+    (2, 9, "only 2 of 2"),                 # the solver needs three
+    (4, 7, "only 0 of 4 shots show the chessboard 7x6 pattern"),   # another pattern
+])
+def test_missing_or_unusable_shots_fail_in_setup(tmp_path, shots, count, grid, expected):
     from bvs.calib import save_shot
 
-    # no shots at all
-    mod = make(tmp_path, useSavedImages=True, shotDirectory=str(tmp_path / "none"))
-    with pytest.raises(BVSError) as e:
-        mod.setup()
-    assert "none" in one_line_naming(e, "shotDirectory")
-    # too few shots: two, the solver needs three
-    for k, (a, b, _) in enumerate(shots[:2]):
-        save_shot(str(tmp_path / "two"), k, [a, b])
-    mod = make(tmp_path, useSavedImages=True, shotDirectory=str(tmp_path / "two"))
-    with pytest.raises(BVSError) as e:
-        mod.setup()
-    assert "only 2 of 2" in one_line_naming(e, "shotDirectory")
-    # shots of another pattern than configured
-    for k, (a, b, _) in enumerate(shots[:4]):
-        save_shot(str(tmp_path / "four"), k, [a, b])
-    mod = make(tmp_path, useSavedImages=True, shotDirectory=str(tmp_path / "four"), gridX=7)
-    with pytest.raises(BVSError) as e:
-        mod.setup()
-    assert "chessboard 7x6" in one_line_naming(e, "shotDirectory")
-    # a required calibration file that does not exist, and one that is not a calibration
-    mod = make(tmp_path, requireCalibration=True)
-    with pytest.raises(BVSError) as e:
-        mod.setup()
-    assert "stereoCalibration.yml" in one_line_naming(e, "calibrationFile")
+    for k, (a, b, _) in enumerate(shots[:count]):
+        save_shot(str(tmp_path / "myshots"), k, [a, b])
+    msg = setup_error(tmp_path, "shotDirectory", useSavedImages=True, gridX=grid,
+                      shotDirectory=str(tmp_path / "myshots"))
+    assert expected in msg and "myshots" in msg
+
+
+def test_calibration_file_and_pattern_errors_fail_in_setup(tmp_path):
+    msg = setup_error(tmp_path, "calibrationFile", requireCalibration=True)
+    assert "stereoCalibration.yml" in msg
     (tmp_path / "cal").mkdir()
     (tmp_path / "cal" / "bad.yml").write_text("%YAML:1.0\nfoo: 1\n")
-    mod = make(tmp_path, calibrationFile="bad.yml")
-    with pytest.raises(BVSError) as e:
-        mod.setup()
-    assert "bad.yml" in one_line_naming(e, "calibrationFile")
-    # an unknown ArUco dictionary
-    mod = make(tmp_path, pattern="charuco", charucoDictionary="DICT_NOPE")
-    with pytest.raises(BVSError) as e:
-        mod.setup()
-    one_line_naming(e, "charucoDictionary")
+    assert "bad.yml" in setup_error(tmp_path, "calibrationFile", calibrationFile="bad.yml")
+    setup_error(tmp_path, "charucoDictionary", pattern="charuco", charucoDictionary="DICT_NOPE")
 
 
 def test_unwritable_calibration_folder_fails_in_setup(tmp_path):
     (tmp_path / "file").write_text("not a folder")
-    mod = make(tmp_path, directory=str(tmp_path / "file" / "cal"))
-    with pytest.raises(BVSError) as e:
-        mod.setup()
-    one_line_naming(e, "directory")
+    setup_error(tmp_path, "directory", directory=str(tmp_path / "file" / "cal"))
 
 
 def test_bvs_run_without_shots_is_one_line_and_non_zero(tmp_path):
@@ -275,5 +260,8 @@ def test_bvs_run_without_shots_is_one_line_and_non_zero(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert p.returncode != 0
     assert "Traceback" not in p.stderr + p.stdout
-    lines = [ln for ln in p.stderr.splitlines() if "shotDirectory" in ln]
-    assert len(lines) == 1 and "'calib'" in lines[0] and "noshots" in lines[0], p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    errors = [ln for ln in lines if "shotDirectory" in ln]
+    assert len(errors) == 1 and "'calib'" in errors[0] and "noshots" in errors[0], p.stderr
+    others = [ln for ln in lines if ln not in errors]        # at most a run summary
+    assert len(others) <= 1 and all(ln.startswith("bvs") for ln in others), p.stderr
