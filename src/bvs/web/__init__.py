@@ -11,7 +11,7 @@ Build the tool as a Starlette app and hand it to :func:`serve`; see ``docs/web.m
 """
 
 from .security import Policy, Refused, SecurityMiddleware, json_body, json_depth, new_token, secure
-from .serve import WebServer, check_host, is_loopback, serve
+from .server import WebServer, check_host, is_loopback, serve
 
 __all__ = ["Policy", "Refused", "SecurityMiddleware", "WebServer", "check_host",
            "is_loopback", "json_body", "json_depth", "new_token", "secure", "serve"]

@@ -35,7 +35,7 @@ required: browsers always send one) and carry the token as the subprotocol
 ``bvs-token.TOKEN`` (browsers cannot set headers on a WebSocket) or as a Bearer header.
 
 Socket-level limits (header timeout, keep-alive timeout, header size) are set where the
-server is started, in :mod:`bvs.web.serve`.
+server is started, in :mod:`bvs.web.server`.
 """
 
 from __future__ import annotations
