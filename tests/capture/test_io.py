@@ -315,6 +315,13 @@ def test_sources_that_do_not_open_are_one_line(tmp_path):
         assert detail in one_line(e, "cap", option), opts
 
 
+def test_image_format_without_writer_fails_in_setup(tmp_path):
+    save = CaptureCV("save", mode="save", imageFiles=[str(tmp_path / "f_{FRAME}.nosuch")])
+    with pytest.raises(BVSError) as e:
+        save.setup()
+    assert ".nosuch" in one_line(e, "save", "imageFiles")
+
+
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
 def test_writer_failing_mid_run_raises(tmp_path):
     """A recording onto a full disk (/dev/full) raises in execute(), not drops frames."""

@@ -200,8 +200,14 @@ class ImageSink:
                 raise BVSError(f"image pattern {p!r} for saving needs a {{FRAME}} placeholder")
 
     def open(self) -> None:
+        """Check that OpenCV writes the patterns' image formats and that every output
+        folder exists or can be created."""
         for i, p in enumerate(self.patterns):
             path = expand_pattern(p, 0, i + 1, self.padding, self.folder)
+            if not cv2.haveImageWriter(path):
+                raise BVSError(f"image pattern {p!r}: OpenCV writes no "
+                               f"{os.path.splitext(path)[1] or 'extension-less'} images "
+                               "(use .png, .tiff, .jpg, ...)")
             d = os.path.dirname(os.path.abspath(path))
             try:
                 os.makedirs(d, exist_ok=True)
@@ -215,7 +221,11 @@ class ImageSink:
         """Save ``img`` for 0-based ``node``; returns the path written."""
         c = self.counter if counter is None else int(counter)
         path = self.path(node, c)
-        if not cv2.imwrite(path, np.ascontiguousarray(img), self.params):
+        try:
+            ok = cv2.imwrite(path, np.ascontiguousarray(img), self.params)
+        except cv2.error as e:  # e.g. a pixel type the format cannot hold
+            raise BVSError(f"cannot write image {path}: {e.err}") from None
+        if not ok:
             raise BVSError(f"cannot write image {path}")
         return path
 
