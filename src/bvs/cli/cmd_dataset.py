@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 SOURCES = ("elas", "sgbm", "precomputed", "gt")
 
@@ -57,10 +56,12 @@ def _import(args: argparse.Namespace) -> int:
 
 def _check(args: argparse.Namespace) -> int:
     from ..dataset import check
+    from .jsonout import emit, stdout_to_stderr
 
-    report = check(args.directory, stereo=args.stereo, videos=args.videos)
+    with stdout_to_stderr(args.json):
+        report = check(args.directory, stereo=args.stereo, videos=args.videos)
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2, ensure_ascii=False))
+        emit(report.to_dict())
     else:
         print(report.format())
     return 0 if report.ok else 1

@@ -10,9 +10,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "label", help="label accessible sections in a browser",
         description="Serve the labelling tool on a loopback address. Click include/exclude "
-                    "polygons per frame; saving writes meta/section/VIDEO/frame_%%05d.png "
+                    "polygons per frame; saving writes meta/section/VIDEO/frame_%05d.png "
                     "(only the part connected to the bottom border) and the polygons as "
-                    "frame_%%05d.json beside it, as one unit. The printed URL carries a "
+                    "frame_%05d.json beside it, as one unit. The printed URL carries a "
                     "per-session token (#token=...): only a page opened with it can read or "
                     "change labels. See docs/label.md for the keyboard shortcuts.")
     p.add_argument("dataset", metavar="DATASET", help="dataset folder (img/VIDEO/frame_%%05d.png)")

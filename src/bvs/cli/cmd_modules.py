@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import os
+from typing import Any
 
 from ..config import Config
 from ..connector import type_name
 from ..loader import Loader
+from .jsonout import emit, stdout_to_stderr
 
 
 def register(sub) -> None:
@@ -16,6 +18,8 @@ def register(sub) -> None:
     p.add_argument("--module-path", action="append", default=[], metavar="DIR",
                    help="also search DIR (like [bvs] modulePath)")
     p.add_argument("--conf", metavar="CONF", help="take modulePath from this config")
+    p.add_argument("--json", action="store_true",
+                   help="print the list (or the description) as JSON on stdout, for scripts")
     p.set_defaults(func=run)
 
 
@@ -31,15 +35,45 @@ def _loader(args: argparse.Namespace) -> Loader:
     return Loader(dirs)
 
 
+def _ports(cls) -> list:
+    try:  # an instance with default options also shows connectors made in __init__
+        return list(cls("describe").describe_connectors())
+    except Exception:
+        return cls.declared_connectors()
+
+
+def _jsonable(value: Any) -> Any:
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    return repr(value)
+
+
+def describe_data(cls) -> dict[str, Any]:
+    """The description of a module library as plain data (``bvs modules --describe X
+    --json``): ``name``, ``doc``, ``connectors`` and ``options``."""
+    options = []
+    for o in cls.declared_options():
+        entry = {"name": o.name, "type": o.type_name(), "default": _jsonable(o.default),
+                 "doc": o.doc}
+        if getattr(o, "choices", None):
+            entry["choices"] = _jsonable(o.choices)
+        for bound in ("min", "max"):
+            if getattr(o, bound, None) is not None:
+                entry[bound] = _jsonable(getattr(o, bound))
+        options.append(entry)
+    return {"name": cls.__name__, "doc": (cls.__doc__ or "").strip(),
+            "connectors": [{"name": c.name, "direction": c.direction,
+                            "type": type_name(c.type), "doc": c.doc} for c in _ports(cls)],
+            "options": options}
+
+
 def describe(cls) -> str:
     doc = (cls.__doc__ or "").strip().splitlines()
     lines = [f"{cls.__name__}: {doc[0] if doc else ''}"]
     lines.append("  connectors:")
-    try:  # an instance with default options also shows connectors made in __init__
-        ports = list(cls("describe").describe_connectors())
-    except Exception:
-        ports = cls.declared_connectors()
-    for c in ports:
+    for c in _ports(cls):
         lines.append(f"    {c.name:<16} {c.direction:<7} {type_name(c.type):<22} {c.doc}")
     lines.append("  options:")
     for o in cls.declared_options():
@@ -48,10 +82,21 @@ def describe(cls) -> str:
 
 
 def run(args) -> int:
-    loader = _loader(args)
-    if args.describe:
-        print(describe(loader.load_class(args.describe)))
+    with stdout_to_stderr(args.json):   # a module that prints at import: not into the JSON
+        loader = _loader(args)
+        if args.describe:
+            cls = loader.load_class(args.describe)
+            data: Any = describe_data(cls) if args.json else None
+            text = None if args.json else describe(cls)
+        else:
+            refs = loader.available()
+            data = [{"name": r.name, "kind": r.kind, "origin": r.origin} for r in refs]
+    if args.json:
+        emit(data)
         return 0
-    for ref in loader.available():
+    if args.describe:
+        print(text)
+        return 0
+    for ref in refs:
         print(f"{ref.name:<20} {ref.kind:<10} {ref.origin}")
     return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 
 from ..errors import BVSError
 
@@ -14,12 +15,13 @@ def register(sub) -> None:
         "img/VIDEO/frame_%05d[R].png, meta/section (every 5th frame from 30), "
         "meta/gt_disparity (uint16, 256*d), videos.txt and calib.yml.")
     p.add_argument("outdir", metavar="OUTDIR", nargs="?", help="dataset directory to write")
-    p.add_argument("--videos", default="all", metavar="NAMES",
+    p.add_argument("--videos", default=None, metavar="NAMES",
                    help="comma-separated video names (folder or display names) or 'all' "
                    "(default); --list shows them")
-    p.add_argument("--frames", default="90", metavar="N|thesis",
+    p.add_argument("--frames", default=None, metavar="N|thesis",
                    help="frames per video at 15 fps (default 90), or 'thesis' for the lengths "
-                   "of the Flower-Box videos (137-884)")
+                   "of the Flower-Box videos (137-884); without --videos and --frames all 20 "
+                   "videos x 90 frames are rendered, announced with a size and time estimate")
     p.add_argument("--scale", type=float, default=1.0,
                    help="image scale: 1 = 1028x768 as in the thesis (fx 800; default), "
                    "0.5 = 514x384")
@@ -31,7 +33,7 @@ def register(sub) -> None:
                    help="anti-aliasing: N x N rays per pixel, averaged (default 2; 1 = off); "
                    "ground truth comes from the pixel-centre ray")
     p.add_argument("--list", action="store_true", help="list the videos and exit")
-    p.add_argument("--no-progress", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
@@ -44,8 +46,29 @@ def run(args) -> int:
         return 0
     if not args.outdir:
         raise BVSError("OUTDIR is required (the dataset directory to write)")
-    names = generate(args.outdir, videos=args.videos, frames=args.frames, scale=args.scale,
+    videos = "all" if args.videos is None else args.videos
+    frames = "90" if args.frames is None else args.frames
+    _announce(videos, frames, args)
+    names = generate(args.outdir, videos=videos, frames=frames, scale=args.scale,
                      seed=args.seed, raw=args.raw, supersample=args.supersample,
                      progress=not args.no_progress)
-    print(f"wrote {len(names)} video(s) ({args.frames} frames each) to {args.outdir}")
+    print(f"wrote {len(names)} video(s) ({frames} frames each) to {args.outdir}")
     return 0
+
+
+def _announce(videos: str, frames: str, args: argparse.Namespace) -> None:
+    """Warn before a big render: the default (20 videos x 90 frames) or >= 1000 frames."""
+    from ..sim.estimate import BIG_RENDER_FRAMES, estimate
+    from ..sim.writer import frame_counts, parse_videos
+
+    names = parse_videos(videos)
+    total = sum(frame_counts(names, frames).values())
+    defaulted = args.videos is None and args.frames is None
+    if not defaulted and total < BIG_RENDER_FRAMES:
+        return
+    est = estimate(total, args.scale, args.supersample, args.raw)
+    what = (f"no --videos/--frames given: rendering all {len(names)} videos x {frames} "
+            "frames" if defaulted else f"rendering {len(names)} video(s)")
+    logging.getLogger("bvs.sim").warning(
+        "%s = %s (rough, 2-core figures); for a quick look use e.g. --videos sidewalk "
+        "--frames 90 --scale 0.5", what, est.text())
