@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
+
+from .jsonout import emit, stdout_to_stderr
 
 
 def register(subparsers) -> None:
@@ -39,14 +40,14 @@ def _run(args: argparse.Namespace) -> int:
     from ..eval import evaluate, parse_settings
 
     kwargs = parse_settings(args.assignments, args.stereo)
-    res = evaluate(args.dataset, args.out, stereo=args.stereo, workers=args.workers,
-                   videos=args.videos, cache=not args.no_cache, plots=not args.no_plots,
-                   progress=not args.quiet, **kwargs)
+    with stdout_to_stderr(args.json):   # only the JSON document goes to stdout
+        res = evaluate(args.dataset, args.out, stereo=args.stereo, workers=args.workers,
+                       videos=args.videos, cache=not args.no_cache, plots=not args.no_plots,
+                       progress=not args.quiet, **kwargs)
     from ..eval.summary import summary, summary_text
 
     if args.json:
-        print(json.dumps(summary(res, args.out, plots=not args.no_plots), indent=2,
-                         ensure_ascii=False))
+        emit(summary(res, args.out, plots=not args.no_plots))
     else:
         print(summary_text(res, args.out))
     return 0
