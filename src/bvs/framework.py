@@ -27,16 +27,22 @@ from typing import Any
 from . import log as bvslog
 from .config import Config
 from .control import MAIN, Control, ModuleHandle
-from .errors import BVSError, ConfigError, ConnectError, LoaderError
-from .info import ModuleStats, SystemInfo
+from .errors import BVSError, ConfigError, ConnectError, LoaderError, ModuleConfigError, SetupError
+from .info import ModuleStats, RunSummary, SystemInfo
 from .loader import Loader
-from .module import Module
+from .module import MODULE_ERRORS, Module
 from .modulespec import ModuleSpec, parse_module_spec, specs_from_config
 from .suggest import did_you_mean
 
 log = logging.getLogger("bvs.system")
 
 PARALLELISM = ("none", "any", "force")
+
+
+def waiting_text(stuck: list[tuple[str, float]]) -> str:
+    """``waiting for module x (in execute for 12.3 s)`` for the modules in execute()."""
+    return "waiting for " + ", ".join(f"module {mid} (in execute for {sec:.1f} s)"
+                                      for mid, sec in stuck)
 
 
 class BVS:
@@ -67,7 +73,7 @@ class BVS:
         cfg = self.config
         from .check import raise_or_warn, system_section_problems, unused_section_problems
 
-        raise_or_warn(system_section_problems(cfg), log)  # [bvs] keys, values and ranges
+        raise_or_warn(system_section_problems(cfg))  # [bvs] keys, values and ranges
         self.parallelism = cfg.get("bvs", "parallelism", str, "any").lower()
         if self.parallelism not in PARALLELISM:
             e = cfg.entry("bvs", "parallelism")
@@ -83,9 +89,14 @@ class BVS:
         self._pending_connections: list[ModuleHandle] = []
         self._thread: threading.Thread | None = None
         self._closed = False
+        #: Seconds a module may be in execute() before a command waiting for the next
+        #: barrier gives up (the shell sets it; None: commands wait as long as it takes).
+        self.command_patience: float | None = None
+        #: Why the latest hotswap() returned False.
+        self.hotswap_error: str | None = None
         try:
             specs = specs_from_config(cfg)
-            raise_or_warn(unused_section_problems(cfg, specs), log)
+            raise_or_warn(unused_section_problems(cfg, specs))
             for spec in specs:
                 self._load(spec)
             self.connect_all()
@@ -113,24 +124,23 @@ class BVS:
         try:
             cls = self.loader.load_class(spec.library)
         except LoaderError as exc:
-            raise LoaderError(f"{spec.where}: {exc}" if spec.where else str(exc)) from exc
+            # file:line of a config declaration; not the "load" of a shell command
+            raise LoaderError(f"{spec.where}: {exc}" if ":" in spec.where else str(exc)) \
+                from exc
         try:
             instance = cls(spec.id, config=self.config, section=spec.config, info=self.info)
         except BVSError:
             raise
-        except Exception as exc:
-            raise BVSError(f"module {spec.id!r} ({spec.library}): constructor failed: "
-                           f"{type(exc).__name__}: {exc}") from exc
+        except MODULE_ERRORS as exc:
+            raise self._setup_failed(spec, "constructor failed", exc) from exc
         try:
             instance.setup()
-        except Exception as exc:
+        except MODULE_ERRORS as exc:
             try:  # teardown is always called once, also after a failed setup
                 instance.teardown()
-            except Exception:
+            except MODULE_ERRORS:
                 instance.log.exception("teardown after the failed setup failed too")
-            detail = str(exc) if isinstance(exc, BVSError) else f"{type(exc).__name__}: {exc}"
-            raise BVSError(f"module {spec.id!r} ({spec.library}): setup failed: "
-                           f"{detail}") from exc
+            raise self._setup_failed(spec, "setup failed", exc) from exc
         stats = ModuleStats(pool=None, library=spec.library)
         handle = ModuleHandle(spec, instance, stats, self._pool_for(spec))
         stats.pool = handle.pool
@@ -140,6 +150,22 @@ class BVS:
         self._pending_connections.append(handle)
         log.debug("loaded %s as %s in pool %s", spec.library, spec.id, handle.pool)
         return handle
+
+    def _setup_failed(self, spec: ModuleSpec, what: str, exc: BaseException) -> SetupError:
+        """The one-line error of a failed constructor or setup(), counted for the summary."""
+        if isinstance(exc, ModuleConfigError) and exc.module_id == spec.id:
+            detail = f"option {exc.option}: {exc.message}"
+        elif isinstance(exc, BVSError):
+            detail = str(exc)
+        elif isinstance(exc, SystemExit):
+            detail = f"the module called sys.exit({exc.code!r})"
+        else:
+            detail = f"{type(exc).__name__}: {exc}"
+        message = f"module {spec.id!r} ({spec.library}): {what}: {detail}"
+        self.info.tally.setup_failures[spec.id] = message
+        err = SetupError(message)
+        err.module_id = spec.id
+        return err
 
     def connect_all(self) -> None:
         """Make every pending connection (all modules are loaded by now)."""
@@ -205,11 +231,19 @@ class BVS:
         self._disconnect(handle)
         self.modules.pop(handle.spec.id, None)
         self.info.modules.pop(handle.spec.id, None)
+        if handle in self._pending_connections:
+            self._pending_connections.remove(handle)
+        self._teardown(handle)
+        log.info("unloaded %s (%s)", handle.spec.id, why)
+        if handle.spec.id not in self.modules:
+            bvslog.release(handle.spec.id)  # a logger per id would pile up over hours
+
+    def _teardown(self, handle: ModuleHandle) -> None:
         try:
             handle.instance.teardown()
-        except Exception:
+        except MODULE_ERRORS:
             handle.instance.log.exception("teardown failed")
-        log.info("unloaded %s (%s)", handle.spec.id, why)
+            self.info.tally.count("faults", handle.spec.id)
 
     def load_module(self, spec: str | ModuleSpec) -> Any:
         """Load (and, once the system runs, connect) a module at any time.
@@ -229,7 +263,7 @@ class BVS:
                     raise
             return handle.instance
 
-        return self.control.submit(do).result()
+        return self._command(do, f"load {spec.id}")
 
     def unload_module(self, module_id: str) -> None:
         """Unload a module between rounds; its readers see no new data."""
@@ -237,7 +271,26 @@ class BVS:
             handle = self._handle(module_id)
             self._unload_handle(handle)
 
-        self.control.submit(do).result()
+        self._command(do, f"unload {module_id}")
+
+    def _command(self, fn: Any, what: str) -> Any:
+        """Run ``fn`` between rounds and return its result.
+
+        With :attr:`command_patience` set, a command still queued while a module has
+        been in execute() that long is withdrawn with a :class:`BVSError` saying which
+        module it waits for, so that a stuck module cannot freeze the caller.
+        """
+        fut = self.control.submit(fn)
+        patience = self.command_patience
+        if patience is None:
+            return fut.result()
+        while True:
+            try:
+                return fut.result(timeout=0.05)
+            except TimeoutError:
+                stuck = self.control.in_execute(min_s=patience)
+                if stuck and fut.cancel():
+                    raise BVSError(f"{what}: not applied, {waiting_text(stuck)}") from None
 
     def _handle(self, module_id: str) -> ModuleHandle:
         try:
@@ -259,38 +312,41 @@ class BVS:
         stay), calls ``on_hotswap()`` and resumes. On an import error the old
         code keeps running and False is returned.
         """
+        def failed(reason: str) -> bool:
+            self.hotswap_error = reason
+            log.error("hotswap %s failed, keeping the old code: %s", module_id, reason)
+            return False
+
         def do() -> bool:
             handle = self._handle(module_id)
             old_cls = type(handle.instance)
             try:
                 new_cls = self.loader.reload_class(handle.spec.library)
-            except BVSError as exc:
-                log.error("hotswap %s failed, keeping the old code: %s", module_id, exc)
-                return False
-            for h in self.modules.values():
-                if type(h.instance) is old_cls or h.spec.library == handle.spec.library:
-                    self._rebind(h, new_cls)
+            except BVSError as exc:  # SystemExit at import is a LoaderError too
+                return failed(str(exc))
+            targets = [h for h in self.modules.values()
+                       if type(h.instance) is old_cls or h.spec.library == handle.spec.library]
+            problems = [f"module {h.spec.id!r}: {p}" for h in targets
+                        for p in h.instance.rebind_problems(new_cls, self.type_check)]
+            if problems:
+                return failed("; ".join(problems) + " (unload the modules at the other end "
+                              "first, and load them again after the swap)")
+            for h in targets:
+                self._rebind(h, new_cls)
+            self.hotswap_error = None
             log.info("hot swapped %s (%s)", module_id, handle.spec.library)
             return True
 
-        return self.control.submit(do).result()
+        return self._command(do, f"hotswap {module_id}")
 
-    def _rebind(self, handle: ModuleHandle, new_cls: type[Module]) -> None:
+    @staticmethod
+    def _rebind(handle: ModuleHandle, new_cls: type[Module]) -> None:
         inst = handle.instance
-        inst.__class__ = new_cls
-        for decl in new_cls.declared_connectors():  # connectors new in this version
-            if decl.name not in inst._ports:
-                inst._make_port(decl.name, decl.type, decl.direction, decl.attr, decl.doc)
-        section = self.config.section(inst.section)
-        for opt in new_cls.declared_options():      # options new in this version
-            if opt.attr not in inst.__dict__:
-                e = section.get(opt.name.lower())
-                inst.__dict__[opt.attr] = opt.default if e is None else opt.convert(
-                    e.value, f"{e.where}: option {inst.section}.{opt.name}")
+        inst.rebind(new_cls)
         handle.rebind()
         try:
             inst.on_hotswap()
-        except Exception:
+        except MODULE_ERRORS:
             inst.log.exception("on_hotswap() failed")
 
     def set_option(self, assignment: str) -> list[str]:
@@ -303,13 +359,14 @@ class BVS:
             for h in self.modules.values():
                 if h.instance.section == section:
                     h.instance.set_option(key, value, f"set {assignment}")
+                    h.rebind()  # e.g. a new maxExecuteTime
                     changed.append(h.spec.id)
             if not changed:
                 log.warning("set %s: no loaded module uses section [%s]; stored in the config",
                             assignment, section)
             return changed
 
-        return self.control.submit(do).result()
+        return self._command(do, f"set {assignment}")
 
     # -- control --------------------------------------------------------------
 
@@ -347,10 +404,11 @@ class BVS:
         self._thread.start()
         return None
 
-    def pause(self) -> None:
-        """Stop after the current round; returns when stopped."""
+    def pause(self, timeout: float | None = None) -> bool:
+        """Stop after the current round; returns when stopped (True) or after ``timeout``
+        seconds (False: a module is still in execute(), see :meth:`in_execute`)."""
         self.control.pause()
-        self.wait()
+        return self.wait(timeout)
 
     def wait(self, timeout: float | None = None) -> bool:
         """Wait for a background run to end; True when it has."""
@@ -366,8 +424,31 @@ class BVS:
 
     @property
     def stopped(self) -> bool:
-        """True when a SHUTDOWN drain has finished; the system runs no more rounds."""
+        """True when the system runs no more rounds: a SHUTDOWN drain has finished, a stop
+        was requested (:meth:`request_stop`) or the system has quit."""
         return self.control.stopped
+
+    def in_execute(self, min_s: float = 0.0) -> list[tuple[str, float]]:
+        """``(module id, seconds)`` of the modules in execute() for at least ``min_s``
+        seconds, longest first: what a pause or quit is waiting for."""
+        return self.control.in_execute(min_s)
+
+    def outcome(self) -> RunSummary:
+        """What the run so far came to: rounds, why it stopped, faults per module.
+
+        ``outcome().ok`` is False after any module exception (whatever its onError),
+        a reported :meth:`~bvs.Module.fault`, an execute() over ``maxExecuteTime``, a
+        failed setup, a failed teardown or a module abandoned in execute();
+        ``outcome().line()`` is the summary ``bvs run`` prints.
+        """
+        c, t = self.control, self.info.tally
+        ended = c.ended_by or ("running" if self.running else "not run")
+        return RunSummary(
+            rounds=self.info.round, ended_by=ended, shutdown_by=c.shutdown_by,
+            shutdown_by_error=c.shutdown_by_error, exceptions=dict(t.exceptions),
+            faults=dict(t.faults), overtime=dict(t.overtime),
+            setup_failures=dict(t.setup_failures), abandoned=dict(t.abandoned),
+            internal_errors=t.internal)
 
     def request_stop(self, reason: str = "stop requested") -> None:
         """Stop after the current round, and run no more rounds (signal-safe).
@@ -377,19 +458,27 @@ class BVS:
         """
         self.control.request_stop(reason)
 
-    def quit(self) -> None:
-        """Stop, end the pool threads and tear every module down (once)."""
+    def quit(self, abandon: bool = False) -> None:
+        """Stop, end the pool threads and tear every module down (once).
+
+        Waits for the round in progress to end. With ``abandon``, a module stuck in
+        execute() is not waited for: its thread is left behind (it runs no further
+        module), the module is not torn down, and the outcome counts it as a fault.
+        """
         if self._closed:
             return
         self._closed = True
         self.control.pause()
-        self.wait()
-        self.control.terminate()
+        self.wait(0.5 if abandon else None)
+        stuck = dict(self.control.in_execute()) if abandon and self.running else {}
+        self.control.terminate(abandon=bool(stuck))
+        for mid, seconds in stuck.items():
+            log.warning("abandoned module %s in execute() after %.1f s; not torn down",
+                        mid, seconds)
+            self.info.tally.abandoned[mid] = seconds
         for handle in list(self.modules.values())[::-1]:
-            try:
-                handle.instance.teardown()
-            except Exception:
-                handle.instance.log.exception("teardown failed")
+            if handle.spec.id not in stuck:
+                self._teardown(handle)
         self.modules.clear()
 
     def __enter__(self) -> BVS:

@@ -118,3 +118,98 @@ class SystemInfo:
         pools = " ".join(f"[P]{k}={v:.3f}" for k, v in self.pools.items())
         mods = " ".join(f"[M]{k}={v.last_ms:.3f}" for k, v in self.modules.items())
         return f"Stats[{self.round}]: {self.last_round_ms:.3f}ms {pools} {mods}"
+
+
+#: How a run ended (``RunSummary.ended_by``), in the words of the summary line.
+_ENDED = {"round limit": "stopped at the round limit", "paused": "paused",
+          "not run": "not started", "running": "still running",
+          "internal error": "paused by an internal error", "quit": "quit"}
+
+
+@dataclass
+class RunSummary:
+    """The outcome of a run (:meth:`bvs.BVS.outcome`): rounds, why it ended, faults.
+
+    Attributes
+    ----------
+    rounds : int
+        Rounds run since the system started.
+    ended_by : str
+        ``"SHUTDOWN"``, ``"round limit"``, ``"paused"``, a signal name such as
+        ``"SIGTERM"``, ``"quit"``, ``"internal error"``, ``"running"`` or ``"not run"``.
+    shutdown_by : str or None
+        Id of the module (or ``"client"``) that asked for SHUTDOWN.
+    shutdown_by_error : bool
+        The SHUTDOWN came from ``onError = shutdown`` (or an overrun), not a status.
+    exceptions, faults, overtime : dict
+        Counts by module id (see :class:`FaultTally`).
+    setup_failures : dict
+        Module id to the message of its failed setup.
+    abandoned : dict
+        Module id to the seconds it was in execute() when quit left it behind.
+    internal_errors : int
+        Internal errors between rounds.
+    """
+
+    rounds: int
+    ended_by: str
+    shutdown_by: str | None = None
+    shutdown_by_error: bool = False
+    exceptions: dict[str, int] = field(default_factory=dict)
+    faults: dict[str, int] = field(default_factory=dict)
+    overtime: dict[str, int] = field(default_factory=dict)
+    setup_failures: dict[str, str] = field(default_factory=dict)
+    abandoned: dict[str, float] = field(default_factory=dict)
+    internal_errors: int = 0
+
+    @property
+    def ok(self) -> bool:
+        """True when nothing went wrong: ``bvs run`` exits 0 exactly then."""
+        return not (self.exceptions or self.faults or self.overtime or self.setup_failures
+                    or self.abandoned or self.internal_errors or self.shutdown_by_error)
+
+    @property
+    def exit_code(self) -> int:
+        """0 for a clean run, 1 otherwise."""
+        return 0 if self.ok else 1
+
+    def problems(self) -> list[str]:
+        """One phrase per kind of fault, e.g. ``"2 module exceptions (calib: 2)"``."""
+        def counts(c: dict[str, int]) -> str:
+            return ", ".join(f"{k}: {v}" for k, v in c.items())
+
+        def plural(n: int, word: str) -> str:
+            return f"{n} {word}{'' if n == 1 else 's'}"
+
+        out = []
+        if self.exceptions:
+            out.append(f"{plural(sum(self.exceptions.values()), 'module exception')} "
+                       f"({counts(self.exceptions)})")
+        if self.overtime:
+            out.append(f"{plural(sum(self.overtime.values()), 'execute() call')} over "
+                       f"maxExecuteTime ({counts(self.overtime)})")
+        if self.faults:
+            out.append(f"{plural(sum(self.faults.values()), 'reported fault')} "
+                       f"({counts(self.faults)})")
+        if self.setup_failures:
+            out.append(f"{plural(len(self.setup_failures), 'setup failure')} "
+                       f"({', '.join(self.setup_failures)})")
+        for mid, seconds in self.abandoned.items():
+            out.append(f"module {mid} abandoned in execute() after {seconds:.1f} s")
+        if self.internal_errors:
+            out.append(plural(self.internal_errors, "internal error"))
+        return out
+
+    def line(self) -> str:
+        """The one-line summary, e.g. ``bvs: 120 rounds run, stopped by SHUTDOWN from
+        calib (onError) after 2 module exceptions (calib: 2)``."""
+        if self.ended_by == "SHUTDOWN":
+            how = "stopped by SHUTDOWN"
+            if self.shutdown_by:
+                how += f" from {self.shutdown_by}" + (" (onError)" if self.shutdown_by_error
+                                                      else "")
+        else:
+            how = _ENDED.get(self.ended_by, f"stopped by {self.ended_by}")
+        text = f"bvs: {self.rounds} round{'' if self.rounds == 1 else 's'} run, {how}"
+        problems = self.problems()
+        return text + (" after " + ", ".join(problems) if problems else "")

@@ -156,9 +156,11 @@ class Loader:
                 obj = getattr(self._import_file(ref, reload), ref.name, None)
         except LoaderError:
             raise
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:  # sys.exit() at import must not end the process
+            what = (f"the module called sys.exit({exc.code!r})" if isinstance(exc, SystemExit)
+                    else f"{type(exc).__name__}: {exc}")
             raise LoaderError(f"cannot import module library {ref.name!r} from {ref.origin}: "
-                              f"{type(exc).__name__}: {exc}") from exc
+                              f"{what}") from exc
         if not (isinstance(obj, type) and issubclass(obj, Module)):
             raise LoaderError(f"module library {ref.name!r} ({ref.origin}) defines no bvs.Module "
                               f"subclass named {ref.name!r}")

@@ -15,6 +15,7 @@ Section ``[logger]``: ``NAME = LEVEL`` per logger (a module id, or ``bvs``).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import sys
 from typing import TYPE_CHECKING
@@ -140,6 +141,28 @@ def configure(config: Config | None = None, stream=None) -> logging.Logger:
             lg = root if name == ROOT else logging.getLogger(f"{ROOT}.{name}")
             lg.setLevel(to_std_level(min(level, verbosity)))
     return root
+
+
+def release(name: str) -> bool:
+    """Forget the logger ``bvs.<name>`` of an unloaded module (True when it went).
+
+    The stdlib keeps every logger it ever made; over hours of loading and unloading
+    modules with new ids they pile up. A logger that was configured (a level from the
+    ``[logger]`` section or the shell's ``log``, a handler, a filter) or that has
+    child loggers is kept.
+    """
+    full = f"{ROOT}.{name}"
+    manager = logging.Logger.manager
+    with getattr(logging, "_lock", contextlib.nullcontext()):
+        lg = manager.loggerDict.get(full)
+        if not isinstance(lg, logging.Logger) or lg.level != logging.NOTSET or lg.handlers \
+                or lg.filters:
+            return False
+        prefix = full + "."
+        if any(key.startswith(prefix) for key in manager.loggerDict):
+            return False
+        del manager.loggerDict[full]
+    return True
 
 
 def set_level(name: str, level: int) -> None:

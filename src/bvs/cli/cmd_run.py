@@ -1,12 +1,20 @@
-"""``bvs run CONF``: start a system with the interactive shell, or headless."""
+"""``bvs run CONF``: start a system with the interactive shell, or headless.
+
+The run ends with a one-line summary on stderr (:meth:`bvs.info.RunSummary.line`) and
+exit status 0 for a clean stop, 1 when a module went wrong (see ``EXIT_CODES``).
+"""
 
 from __future__ import annotations
 
+import argparse
 import signal
 import sys
+import traceback
 
 from ..check import check_config
+from ..errors import SetupError
 from ..framework import BVS
+from ..info import RunSummary
 from .common import add_config_arguments, load_config, non_negative_int
 
 
@@ -14,13 +22,31 @@ class _Terminated(BaseException):
     """SIGTERM in shell mode; a BaseException that module error handling does not catch."""
 
 
+EXIT_CODES = """\
+exit status:
+  0    a clean stop: --rounds reached, SHUTDOWN from a module (e.g. a source at the end
+       of its data), Ctrl-C, SIGTERM, or quit/EOF in the shell
+  1    a module went wrong: it raised in execute() (whatever its onError), failed in
+       setup(), reported a fault (Module.fault, e.g. a recorder that could not write),
+       exceeded maxExecuteTime, failed in teardown(), or was abandoned stuck in execute()
+  2    the command line or the config is wrong; nothing was started
+  130  interrupted twice (a second Ctrl-C/SIGTERM while the round was still running)
+the last line on stderr sums the run up, e.g.
+  bvs: 120 rounds run, stopped by SHUTDOWN from c after 2 module exceptions (calib: 2)"""
+
+
 def register(sub) -> None:
-    p = sub.add_parser("run", help="run a system (interactive shell unless --no-shell)")
+    p = sub.add_parser("run", help="run a system (interactive shell unless --no-shell)",
+                       description="Run a system: the interactive shell, or headless with "
+                                   "--no-shell.",
+                       epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_config_arguments(p)
     p.add_argument("--no-shell", action="store_true",
                    help="run headless until SHUTDOWN, --rounds, Ctrl-C or SIGTERM")
     p.add_argument("--rounds", type=non_negative_int, default=None,
                    help="stop after N rounds (headless)")
+    p.add_argument("--debug", action="store_true",
+                   help="print the traceback of a module's failed setup, not just its line")
     p.set_defaults(func=run)
 
 
@@ -34,47 +60,66 @@ def run(args) -> int:
         print("bvs run: nothing was started; `bvs config CONF --check` lists these problems",
               file=sys.stderr)
         return 2
-    system = BVS(config=cfg)
+    try:
+        system = BVS(config=cfg)
+    except SetupError as exc:  # one line naming the module; exit 1, not a usage error
+        if args.debug:
+            traceback.print_exc()
+        print(f"bvs run: error: {exc}", file=sys.stderr)
+        failed = {getattr(exc, "module_id", None) or "?": str(exc)}
+        print(RunSummary(rounds=0, ended_by="not run", setup_failures=failed).line(),
+              file=sys.stderr)
+        return 1
+    abandon = [False]  # set when the user gave up on a module stuck in execute()
     try:
         if args.no_shell:
-            return _headless(system, args.rounds)
-        from ..shell.repl import request_exit, run_shell
-
-        def terminate(signum, frame):
-            # The interactive prompt ends as on EOF; raising inside prompt_toolkit's
-            # event loop would leave it half built.
-            if not request_exit():
-                raise _Terminated  # piped commands: unwinds to system.quit(), teardown runs
-
-        old = signal.signal(signal.SIGTERM, terminate)
-        try:
-            run_shell(system)
-        except _Terminated:
-            pass
-        finally:
-            signal.signal(signal.SIGTERM, old)
-        return 0
+            _headless(system, args.rounds, abandon)
+        else:
+            _interactive(system, abandon)
     finally:
-        system.quit()
+        system.quit(abandon=abandon[0])
+        print(system.outcome().line(), file=sys.stderr)
+    return system.outcome().exit_code
 
 
-def _headless(system: BVS, rounds: int | None) -> int:
+def _interactive(system: BVS, abandon: list[bool]) -> None:
+    from ..shell import Shell
+    from ..shell.repl import request_exit, run_shell
+
+    shell = Shell(system)
+
+    def terminate(signum, frame):
+        # The interactive prompt ends as on EOF; raising inside prompt_toolkit's
+        # event loop would leave it half built.
+        if not request_exit():
+            abandon[0] = shell.quit_pending  # a quit already waits for a stuck module
+            raise _Terminated  # piped commands: unwinds to system.quit(), teardown runs
+
+    old = signal.signal(signal.SIGTERM, terminate)
+    try:
+        run_shell(system, shell=shell)
+    except _Terminated:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _headless(system: BVS, rounds: int | None, abandon: list[bool]) -> None:
     interrupted = []
 
     def stop(signum, frame):
+        name = signal.Signals(signum).name
         if interrupted:  # second signal: give up waiting for the round to end
+            abandon[0] = True
+            print(f"\nbvs: {name} again: not waiting for the round to end", file=sys.stderr)
             raise KeyboardInterrupt
         interrupted.append(signum)
-        print(f"\nbvs: {signal.Signals(signum).name}: stopping after this round",
-              file=sys.stderr)
-        system.request_stop()
+        print(f"\nbvs: {name}: stopping after this round", file=sys.stderr)
+        system.request_stop(name)
 
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        n = system.run(rounds=rounds)
+        system.run(rounds=rounds)
     finally:
         for s, h in old.items():
             signal.signal(s, h)
-    print(f"bvs: {n} rounds run, "
-          f"{'stopped by SHUTDOWN' if system.stopped else 'stopped'}", file=sys.stderr)
-    return 0

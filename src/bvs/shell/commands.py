@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import shlex
+import threading
 from collections.abc import Callable
 
 from ..errors import BVSError
-from ..framework import BVS
+from ..framework import BVS, waiting_text
 from ..log import set_level
+
+#: Seconds in execute() after which pause, quit, step and stats name the module waited for.
+STUCK_AFTER = 0.5
+#: Seconds in execute() after which load, unload, set and hotswap give up (not applied).
+COMMAND_PATIENCE = 3.0
 
 HELP = """\
 commands:
@@ -22,7 +28,8 @@ commands:
   modules                     ids, libraries, pools and connections
   log LOGGER LEVEL            set a logger's level (0 error .. 3 debug, 4+ user)
   help | h                    this text
-  quit | q                    stop and tear down (EOF also quits)"""
+  quit | q                    stop and tear down (EOF also quits); while a module
+                              is stuck in execute(), quit again to abandon it"""
 
 
 # Commands whose argument is config text (quotes and spaces significant).
@@ -39,6 +46,11 @@ class Shell:
     def __init__(self, system: BVS) -> None:
         self.system = system
         self.done = False
+        #: A quit waits for a module stuck in execute(); a second quit abandons it.
+        self.quit_pending = False
+        #: Called (from another thread) when a pending quit completes by itself.
+        self.wake: Callable[[], object] | None = None
+        system.command_patience = COMMAND_PATIENCE  # a stuck module must not freeze us
         self._table: dict[str, Callable[[list[str]], str]] = {}
         for names, fn in (
             (("run", "r", "continue", "c"), self.cmd_run),
@@ -97,6 +109,15 @@ class Shell:
         self.system.run(block=False)
         return "running (pause with 'p')"
 
+    def _wait_run_end(self) -> list[tuple[str, float]] | None:
+        """Wait for the background run to end; the modules in execute() once one has been
+        there :data:`STUCK_AFTER` seconds (the run goes on without us waiting)."""
+        while not self.system.wait(0.05):
+            stuck = self.system.in_execute(STUCK_AFTER)
+            if stuck:
+                return stuck
+        return None
+
     def cmd_step(self, args: list[str]) -> str:
         if len(args) > 1 or (args and not (args[0].isdigit() and int(args[0]) > 0)):
             return "usage: step [N] (N >= 1 rounds)"
@@ -105,20 +126,29 @@ class Shell:
             return "running; pause first"
         if self.system.stopped:
             return self._stopped_note()
-        done = self.system.step(n)
-        return f"round {self.system.info.round} ({done} run)"
+        start = self.system.info.round
+        # In the background, so that a module stuck in execute() cannot freeze the shell.
+        self.system.run(rounds=n, block=False)
+        stuck = self._wait_run_end()
+        if stuck is not None:
+            return f"stepping; {waiting_text(stuck)}"
+        return f"round {self.system.info.round} ({self.system.info.round - start} run)"
 
     def cmd_pause(self, args: list[str]) -> str:
         if not self.system.running:
             return f"paused at round {self.system.info.round}"
-        self.system.pause()
+        self.system.pause(timeout=0)
+        stuck = self._wait_run_end()
+        if stuck is not None:
+            return f"pausing; {waiting_text(stuck)}"
         return f"paused at round {self.system.info.round}"
 
     def cmd_hotswap(self, args: list[str]) -> str:
         if len(args) != 1:
             return "usage: hotswap ID"
         ok = self.system.hotswap(args[0])
-        return f"hot swapped {args[0]}" if ok else f"hotswap of {args[0]} failed; old code kept"
+        return f"hot swapped {args[0]}" if ok else (
+            f"hotswap of {args[0]} failed; old code kept: {self.system.hotswap_error}")
 
     def cmd_load(self, args: list[str]) -> str:
         if not args:
@@ -151,6 +181,8 @@ class Shell:
             lines.append(f"{mid:<16}{str(s.pool):<12}{s.last_ms:>10.3f}{mean:>10.3f}"
                          f"{s.rounds:>8}{s.noinput:>9}{s.fail:>6}{s.exceptions:>5}")
         lines.append("pools: " + ", ".join(f"{k} {v:.3f} ms" for k, v in info.pools.items()))
+        for mid, seconds in self.system.in_execute(STUCK_AFTER):
+            lines.append(f"in execute: {mid} for {seconds:.1f} s")
         return "\n".join(lines)
 
     def cmd_modules(self, args: list[str]) -> str:
@@ -171,5 +203,28 @@ class Shell:
         return f"logger {args[0]} at level {args[1]}"
 
     def cmd_quit(self, args: list[str]) -> str:
+        system = self.system
+        if system.running and self.quit_pending:  # quit again: give up on the stuck module
+            stuck = system.in_execute()
+            system.quit(abandon=True)
+            self.done = True
+            names = ", ".join(f"module {mid}" for mid, _ in stuck)
+            return f"abandoned {names or 'the run'} in execute(); bye"
+        if system.running:
+            system.pause(timeout=0)
+            stuck = self._wait_run_end()
+            if stuck is not None:
+                self.quit_pending = True
+                threading.Thread(target=self._finish_quit, name="bvs-shell-quit",
+                                 daemon=True).start()
+                return f"{waiting_text(stuck)}; quit again to abandon it"
         self.done = True
         return "bye"
+
+    def _finish_quit(self) -> None:
+        """A pending quit completes once the stuck module returns and the run pauses."""
+        self.system.wait()
+        if not self.done:
+            self.done = True
+            if self.wake is not None:
+                self.wake()

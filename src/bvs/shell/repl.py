@@ -43,15 +43,17 @@ def _completer(shell: Shell):
     return ShellCompleter()
 
 
-def run_shell(system: BVS, stdin=None, stdout=None) -> None:
+def run_shell(system: BVS, stdin=None, stdout=None, shell: Shell | None = None) -> None:
     """Read commands until ``quit`` or EOF."""
     stdin = stdin or sys.stdin
     stdout = stdout or sys.stdout
-    shell = Shell(system)
+    shell = shell or Shell(system)
     if stdin.isatty() and stdout.isatty():
         _run_prompt_toolkit(shell)
     else:
         for line in stdin:
+            if shell.done:  # a pending quit completed while we waited for this line
+                break
             out = shell.execute(line.strip())
             if out:
                 print(out, file=stdout, flush=True)
@@ -101,6 +103,7 @@ def _run_prompt_toolkit(shell: Shell) -> None:
     session = PromptSession(history=history, completer=_completer(shell))
     global _session
     _session = session
+    shell.wake = request_exit  # a pending quit that completes ends the prompt
     print("BVS shell: 'help' lists the commands; an empty line steps one round.")
     with patch_stdout(raw=True):
         while not shell.done and not _exit_requested.is_set():
@@ -109,9 +112,14 @@ def _run_prompt_toolkit(shell: Shell) -> None:
             except EOFError:
                 break
             except KeyboardInterrupt:
-                if shell.system.running:
+                if shell.quit_pending:  # Ctrl-C after a waiting quit abandons, like quit again
+                    print(shell.execute("quit"))
+                elif shell.system.running:
                     print(shell.execute("pause"))
                 continue
-            out = shell.execute(line.strip())
+            try:
+                out = shell.execute(line.strip())
+            except KeyboardInterrupt:
+                out = "interrupted"
             if out:
                 print(out)
