@@ -225,3 +225,86 @@ def test_cli_errors(tmp_path):
     make_dataset(tmp_path)
     assert main(["label", str(tmp_path), "--no-browser", "--start", "1000"]) == 2
     assert main(["label", str(tmp_path), "--no-browser", "--host", "0.0.0.0"]) == 2
+
+
+def frame_version(srv, video, frame):
+    req = urllib.request.Request(f"{srv.base_url}/api/frame?video={video}&frame={frame}",
+                                 headers=srv.headers())
+    with urllib.request.urlopen(req, timeout=10) as r:
+        return r.headers["ETag"].strip('"')
+
+
+def test_stale_version_gets_409_with_reload_hint(server):
+    path = "/api/save?video=alpha&frame=30"
+    v0 = frame_version(server, "alpha", 30)            # two editors load the same frame
+    first = [rect(0, 5, W - 1, H - 1)]
+    st, r = post(server, path, {"polygons": first, "version": v0})
+    assert st == 200 and r["version"] == frame_version(server, "alpha", 30) != v0
+    st, r = post(server, path, {"polygons": [], "version": v0})     # the second, stale
+    assert st == 409 and r["conflict"] == "stale" and r["reload"] is True
+    assert "reload" in r["error"] and r["version"] == frame_version(server, "alpha", 30)
+    doc = json.loads((server.root / "meta/section/alpha/frame_00030.json").read_text())
+    assert doc["polygons"] == [{"mode": "include", "points": [[float(x), float(y)]
+                                                              for x, y in first[0]["points"]]}]
+    st, r = post(server, path, {"polygons": [], "version": f'"{r["version"]}"'})  # reloaded
+    assert st == 200
+    assert post(server, path, {"polygons": [], "version": 3})[0] == 400
+
+
+def test_api_needs_the_token(server):
+    for path in ("/api/frames", "/api/frame?video=alpha&frame=30",
+                 "/api/image?video=alpha&frame=30"):
+        with pytest.raises(urllib.error.HTTPError) as ei:
+            urllib.request.urlopen(server.base_url + path, timeout=10)
+        assert ei.value.code == 401
+    req = urllib.request.Request(server.base_url + "/api/save?video=alpha&frame=30",
+                                 data=b'{"polygons": []}', method="POST",
+                                 headers={"Content-Type": "application/json",
+                                          "Authorization": "Bearer wrong"})
+    with pytest.raises(urllib.error.HTTPError) as ei:
+        urllib.request.urlopen(req, timeout=10)
+    assert ei.value.code == 403
+    assert not (server.root / "meta").exists()
+
+
+def test_text_plain_post_refused(server):
+    """A cross-origin form or no-cors fetch can only send "simple" types: refused."""
+    req = urllib.request.Request(server.base_url + "/api/save?video=alpha&frame=30",
+                                 data=b'{"polygons": []}', method="POST",
+                                 headers={"Content-Type": "text/plain", **server.headers()})
+    with pytest.raises(urllib.error.HTTPError) as ei:
+        urllib.request.urlopen(req, timeout=10)
+    assert ei.value.code == 415
+    assert not (server.root / "meta").exists()
+
+
+def test_interrupted_save_healed_when_the_server_starts(tmp_path, monkeypatch):
+    from bvs.label import dataset as ds
+    from bvs.label import store
+    make_dataset(tmp_path)
+    f = ds.Frame("alpha", 35)
+    polys = [rect(0, 5, W - 1, H - 1)]
+    real = store.os.replace
+
+    def replace(src, dst):                             # the process dies before the PNG
+        if str(dst).endswith(".png"):
+            raise KeyboardInterrupt
+        real(src, dst)
+    monkeypatch.setattr(store.os, "replace", replace)
+    with pytest.raises(KeyboardInterrupt):
+        ds.write_label(tmp_path, f, label_mask((H, W), polys), polys)
+    monkeypatch.undo()
+    assert not ds.mask_path(tmp_path, f).exists()
+    srv = serve(tmp_path, port=0)
+    try:
+        mask = cv2.imread(str(ds.mask_path(tmp_path, f)), cv2.IMREAD_UNCHANGED)
+        np.testing.assert_array_equal(mask, label_mask((H, W), polys))
+        assert json.loads(get(srv, "/api/frames")[2])["labelled"] == 1
+    finally:
+        srv.shutdown()
+
+
+def test_allow_remote_is_explicit(tmp_path):
+    make_dataset(tmp_path)
+    with pytest.raises(BVSError, match="--allow-remote"):
+        serve(tmp_path, host="0.0.0.0")

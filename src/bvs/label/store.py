@@ -18,8 +18,9 @@ no) PNG: the digests no longer match, which :func:`check` detects, and :func:`he
 finishes the save by rendering the mask again from the committed polygons with
 :func:`bvs.label.mask.label_mask` (deterministic, so it is the mask the save would have
 written). Because the folder is fsynced between the renames, a power loss cannot make the
-second rename durable without the first. A PNG without a JSON (made by another tool) and a
-JSON without digests (format version 1) are taken as they are.
+second rename durable without the first. A PNG without a JSON (made by another tool), a
+JSON without digests (format version 1) and a PNG newer than its JSON (edited by another
+tool after the save; an interrupted save leaves the older mask) are taken as they are.
 
 **Permissions.** A replaced file keeps its mode (and, where allowed, its owner); a new file
 gets ``0666 & ~umask`` like any file the user creates (``mkstemp`` alone would give 0600).
@@ -189,7 +190,14 @@ def check(png: Path, doc: Path) -> bool:
         return True
     # Same pixels re-encoded by another tool still count as in step.
     img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-    return img is not None and pixels_digest(img) == d.get("pixels_sha256")
+    if img is not None and pixels_digest(img) == d.get("pixels_sha256"):
+        return True
+    # An interrupted save leaves the mask of an earlier save, older than the committed JSON;
+    # a mask newer than its JSON was edited by someone else afterwards: not ours to undo.
+    try:
+        return png.stat().st_mtime_ns > doc.stat().st_mtime_ns
+    except OSError:
+        return False
 
 
 def _render(d: dict[str, Any]) -> np.ndarray:
