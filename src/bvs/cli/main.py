@@ -27,8 +27,9 @@ def build_parser() -> argparse.ArgumentParser:
         try:
             mod = importlib.import_module(modname)
         except ModuleNotFoundError as exc:
-            if exc.name == modname:  # not built yet; any other missing import is a real error
-                continue
+            if exc.name == modname:  # a listed command without its module: a broken install
+                raise ImportError(f"bvs: subcommand {name!r} is listed in bvs.cli.main.COMMANDS "
+                                  f"but its module {modname} is missing") from exc
             raise
         mod.register(sub)
     return parser
