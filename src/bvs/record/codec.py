@@ -131,13 +131,13 @@ def encode(value: Any, kind: str, stamp: int = 0, frame_id: str = "",
     if kind == ARRAY:
         if not isinstance(value, np.ndarray):
             raise CodecError(f"expected a numpy array, got {type(value).__name__}")
-        arr = np.ascontiguousarray(value)
+        arr = np.require(value, requirements="C")   # keeps 0-d arrays 0-d
         if arr.dtype.hasobject:
             raise CodecError("an array of Python objects cannot be recorded")
         if arr.dtype.byteorder == ">":
             arr = arr.astype(arr.dtype.newbyteorder("<"))
         head = json.dumps({"dtype": arr.dtype.str, "shape": list(arr.shape)}).encode()
-        return b"".join((_LEN.pack(len(head)), head, memoryview(arr).cast("B")))
+        return b"".join((_LEN.pack(len(head)), head, arr.reshape(-1).view(np.uint8)))
     if kind in (IMAGE, CIMAGE):
         if not is_image(value):
             raise CodecError("expected a uint8 (H, W) or (H, W, 3) image, got "
@@ -149,7 +149,7 @@ def encode(value: Any, kind: str, stamp: int = 0, frame_id: str = "",
             c = 1 if value.ndim == 2 else 3
             data = np.ascontiguousarray(value)
             msg.update(width=w, height=h, encoding="mono8" if c == 1 else "bgr8", step=w * c,
-                       data=base64.b64encode(memoryview(data).cast("B")).decode("ascii"))
+                       data=base64.b64encode(data.reshape(-1)).decode("ascii"))
         else:
             ext, params = ((".png", [cv2.IMWRITE_PNG_COMPRESSION, 1]) if image_encoding == "png"
                            else (".jpg", [cv2.IMWRITE_JPEG_QUALITY, int(quality)]))

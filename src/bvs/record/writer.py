@@ -21,6 +21,7 @@ import os
 import queue
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -108,12 +109,15 @@ class BagWriter:
         How ``uint8`` images are stored (see :mod:`bvs.record.codec`).
     quality : int
         JPEG quality, 1..100.
+    clock : callable
+        Monotonic clock in seconds for the chunk duration (a test's fake clock).
     """
 
     def __init__(self, path: str | Path, compression: str = "lz4",
                  chunk_bytes: int = 4 << 20, chunk_seconds: float = 1.0,
                  split_size: int = 0, split_duration: float = 0.0,
-                 image_encoding: str = "raw", quality: int = 90) -> None:
+                 image_encoding: str = "raw", quality: int = 90,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         if compression not in COMPRESSIONS:
             raise RecordError(f"compression {compression!r}: use one of "
                               f"{', '.join(COMPRESSIONS)}")
@@ -135,6 +139,7 @@ class BagWriter:
         self.image_encoding = image_encoding
         self.quality = int(quality)
         self.split = bool(split_size or split_duration)
+        self._clock = clock
         self.stats = WriterStats()
         self._kinds: dict[str, str] = {}           # topic -> kind of its first value
         self._warned: set[str] = set()
@@ -147,8 +152,8 @@ class BagWriter:
 
     def _open(self) -> None:
         path = split_path(self.path, self._index) if self.split else self.path
-        path.parent.mkdir(parents=True, exist_ok=True)
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
             self._file = _DirectFile(path)
         except OSError as exc:
             raise RecordError(f"cannot write {path}: {exc.strerror or exc}") from None
@@ -224,7 +229,7 @@ class BagWriter:
         st.per_topic[topic] = st.per_topic.get(topic, 0) + 1
         self._chunk_bytes += len(data)
         if self._chunk_open_since is None:
-            self._chunk_open_since = time.monotonic()
+            self._chunk_open_since = self._clock()
         if self._chunk_bytes >= self.chunk_bytes:
             self.flush()
         else:
@@ -234,7 +239,7 @@ class BagWriter:
     def tick(self) -> None:
         """Close the open chunk if it has been open for ``chunk_seconds``."""
         since = self._chunk_open_since
-        if since is not None and time.monotonic() - since >= self.chunk_seconds:
+        if since is not None and self._clock() - since >= self.chunk_seconds:
             self.flush()
 
     def flush(self) -> None:
