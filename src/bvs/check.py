@@ -11,6 +11,7 @@ check and a real start say the same thing.
 from __future__ import annotations
 
 import contextlib
+import inspect
 import logging
 import os
 from collections.abc import Iterable, Iterator, Mapping
@@ -54,8 +55,10 @@ def _warning(message: str) -> Problem:
     return Problem("warning", message)
 
 
-def raise_or_warn(problems: Iterable[Problem], logger: logging.Logger) -> None:
-    """Raise the first error as :class:`ConfigError`; log the warnings otherwise."""
+def raise_or_warn(problems: Iterable[Problem], logger: logging.Logger | None = None) -> None:
+    """Raise the first error as :class:`ConfigError`; log the warnings otherwise (to
+    ``logger``, by default ``bvs.config``)."""
+    logger = logger or logging.getLogger("bvs.config")
     problems = list(problems)
     for p in problems:
         if p.severity == "error":
@@ -165,9 +168,18 @@ def _capture(problems: list[Problem], names: Iterable[str]) -> Iterator[None]:
 
 
 def _own_setup(cls: type) -> bool:
+    """Whether ``cls.setup()`` may create connectors (which a check, running no setup(),
+    cannot see): its source calls ``add_input``/``add_output``, or cannot be read."""
     from .module import Module
 
-    return getattr(cls, "setup", None) is not Module.setup
+    setup = getattr(cls, "setup", None)
+    if setup is Module.setup:
+        return False
+    try:
+        source = inspect.getsource(setup)
+    except (OSError, TypeError):
+        return True
+    return "add_input" in source or "add_output" in source
 
 
 # ---------------------------------------------------------------------------
