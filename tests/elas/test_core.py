@@ -44,9 +44,12 @@ def test_params_has_23_fields_and_presets():
     assert elas.Params.preset("THESIS") == t
 
 
-def test_params_parse_strings_and_reject_bad_values():
-    p = elas.Params(disp_max="128", add_corners="1", beta="0.03")
+def test_params_are_typed_and_reject_bad_values():
+    p = elas.Params(disp_max=128, add_corners=True, beta=0.03)
     assert (p.disp_max, p.add_corners, p.beta) == (128, True, 0.03)
+    for text in ({"disp_max": "128"}, {"add_corners": "1"}, {"beta": "0.03"}):
+        with pytest.raises(ValueError, match="text is converted where it is read"):
+            elas.Params(**text)          # the core takes typed values; text is parsed upstream
     with pytest.raises(ValueError, match="disp_max"):
         elas.Params(disp_max="many")
     with pytest.raises(ValueError, match="integer"):

@@ -120,3 +120,13 @@ maxDeviationDegrees = 22.5
         system.run(rounds=5)                                # reader asks for SHUTDOWN
         assert system.stopped
     assert len(set(frames)) == 6
+
+
+def test_ground_detector_options_come_from_the_one_declaration():
+    opts = {o.name: o for o in GroundDetector.declared_options()}
+    assert {p.alias for p in ground.PARAMETERS} <= set(opts)
+    for p in ground.PARAMETERS:
+        assert (opts[p.alias].type, opts[p.alias].default, opts[p.alias].doc) == (
+            p.type, p.default, p.doc)
+    assert GroundDetector("g", maxDeviationDegrees="30").threshold == pytest.approx(
+        np.pi / 6)

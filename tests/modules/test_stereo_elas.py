@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -140,3 +142,29 @@ discardBottomLines = 10
     assert (d[-10:] == -10).all()
     valid = d >= 0
     assert valid.mean() > 0.5 and np.median(d[valid]) == 6
+
+
+def test_parameter_options_are_derived_from_params():
+    opts = {o.name: o for o in StereoELAS.declared_options()}
+    own = {"preset", "scalingFactor", "discardTopLines", "discardBottomLines", "onError"}
+    fields = {f.name: f for f in dataclasses.fields(elas.Params)}
+    assert set(opts) - own == set(fields)          # a new Params field is a new option
+    for name, f in fields.items():
+        assert opts[name].type.__name__ == f.type and opts[name].default is None
+        assert opts[name].doc.startswith(f.metadata["doc"])
+
+
+def test_default_preset_is_the_one_of_the_tools():
+    from bvs.stereo import registry
+
+    assert StereoELAS.preset.default == registry.get("elas").default_preset == "thesis"
+    assert StereoELAS.preset.choices == tuple(elas.PRESETS)
+
+
+def test_setup_logs_the_compile_line_only_when_the_cache_is_cold(monkeypatch, caplog):
+    caplog.set_level("INFO", logger="bvs")
+    for cold in (True, False):
+        caplog.clear()
+        monkeypatch.setattr(elas, "compile_pending", lambda cold=cold: cold)
+        StereoELAS("elas").setup()
+        assert (elas.COMPILE_MESSAGE in caplog.text) is cold

@@ -16,12 +16,18 @@ def register(subparsers) -> None:
         "plots/roc_pr_grid.png and examples/ to OUTDIR.")
     p.add_argument("dataset", metavar="DATASET",
                    help="dataset folder in the thesis layout (see docs/eval.md)")
-    p.add_argument("--stereo", choices=("elas", "sgbm", "precomputed", "gt"), default="elas",
-                   help="disparity source (default elas, the thesis' StereoELAS settings)")
+    p.add_argument("--stereo", choices=sources(), default="elas", metavar="SOURCE",
+                   help=f"disparity source: a matcher ({', '.join(registry.names())}; ELAS "
+                   f"with its default preset {elas.default_preset}, as bvs stereo and the "
+                   "StereoELAS module), precomputed (meta/disparities) or gt "
+                   "(meta/gt_disparity); default elas")
     p.add_argument("--set", dest="assignments", action="append", default=[],
                    metavar="SECTION.NAME=VALUE",
-                   help="ground.block_size=16, ground.max_deviation=0.4, "
-                   "ground.min_valid_fraction=0.5, elas.<param>=..., sgbm.<param>=...")
+                   help="a setting in the config syntax (repeatable): ground.NAME ("
+                   + ", ".join(g.name for g in GROUND) + "; or the GroundDetector option "
+                   "names), or the matcher's parameters: "
+                   + ", ".join(f"{s}.NAME" for s in registry.sections())
+                   + ", e.g. ground.block_size=16, elas.disp_max=128")
     p.add_argument("--workers", type=int, default=max(1, min(4, os.cpu_count() or 1)),
                    help="parallel processes (default: min(4, CPUs))")
     p.add_argument("--video", dest="videos", action="append", default=None,

@@ -115,10 +115,12 @@ def check(root: layout.PathLike, stereo: str | None = None,
     except DatasetError as exc:
         report.problems.append(str(exc))
         return report
-    if stereo not in NEEDS:
+    from ..stereo import registry  # every matcher needs the right image, like elas
+
+    if stereo not in NEEDS and stereo not in registry.names():
         raise DatasetError(f"unknown disparity source {stereo!r}; one of "
-                           f"{', '.join(k for k in NEEDS if k)}")
-    needs = NEEDS[stereo]
+                           f"{', '.join([*registry.names(), 'precomputed', 'gt'])}")
+    needs = NEEDS.get(stereo, ("right",))
     try:
         names = ds.videos
     except DatasetError as exc:       # e.g. videos.txt that is not UTF-8 text
@@ -134,7 +136,7 @@ def check(root: layout.PathLike, stereo: str | None = None,
             report.problems.append(f"{layout.videos_path(ds.root)}: {bad_name}")
             report.videos.append(VideoSummary(name))
             continue
-        _check_video(ds, name, needs, stereo in (None, "elas", "sgbm"), report)
+        _check_video(ds, name, needs, stereo is None or "right" in needs, report)
     return report
 
 
@@ -170,7 +172,8 @@ def _check_video(ds: Dataset, name: str, needs: tuple[str, ...], need_right: boo
     problems = report.problems
     img_dir = root / layout.IMG / name
     if not img_dir.is_dir():
-        problems.append(f"{img_dir}: video folder missing (listed in {layout.VIDEOS})")
+        asked = "asked for" if ds._videos else f"listed in {layout.VIDEOS}"
+        problems.append(f"{img_dir}: video folder missing ({asked})")
         report.videos.append(VideoSummary(name))
         return
     frames = ds.frames(name)

@@ -1,19 +1,24 @@
 """ELAS stereo matching in Python + numba (Geiger, Roser & Urtasun, ACCV 2010).
 
 ``match(left, right, params=None, **overrides) -> (D1, D2)`` computes the left and
-right disparity maps of a rectified grey pair; ``Params`` holds the 23 parameters with
-the presets ``Params.robotics()``, ``Params.middlebury()`` and ``Params.thesis()``.
+right disparity maps of a rectified grey pair; ``Params`` holds the 23 parameters,
+:data:`PRESETS` the presets ``thesis`` (:data:`DEFAULT_PRESET`, the tools' default),
+``robotics`` (the ``Params()`` defaults) and ``middlebury``, and :data:`PARAMETERS`
+their typed declarations with docs (the ``StereoELAS`` options and ``--set elas.*``).
 
 The stages live in one module each: :mod:`.descriptor`, :mod:`.support`,
 :mod:`.triangulation`, :mod:`.grid`, :mod:`.dense`, :mod:`.postprocess`.
 Hot loops are compiled with ``numba.njit(nogil=True, cache=True)``, so calls from
 several threads run in parallel and the compiled code is cached on disk. The first call
-in a process with an empty cache compiles for about 9 s (2-core machine); with the cache
+in a process with an empty cache compiles for about 9 s (2-core machine);
+:func:`compile_pending` tells beforehand, so the tools can say so. With the cache
 filled, import takes 0.25 s and the first call 0.15 s. See ``docs/elas.md`` for the
 speed, the parity with libelas and where the oracle corrected ``reference/elas.md``.
 """
 
+from .cache import COMPILE_MESSAGE, compile_pending
 from .match import match, resolve_params
-from .params import PARAM_NAMES, Params
+from .params import DEFAULT_PRESET, PARAM_NAMES, PARAMETERS, PRESET_DOCS, PRESETS, Params
 
-__all__ = ["PARAM_NAMES", "Params", "match", "resolve_params"]
+__all__ = ["COMPILE_MESSAGE", "DEFAULT_PRESET", "PARAMETERS", "PARAM_NAMES", "PRESETS",
+           "PRESET_DOCS", "Params", "compile_pending", "match", "resolve_params"]

@@ -1,18 +1,38 @@
-"""The 23 ELAS parameters and their presets (Geiger et al., ACCV 2010; reference/elas.md)."""
+"""The 23 ELAS parameters and their presets (Geiger et al., ACCV 2010; reference/elas.md).
+
+This file is the one place both are declared: each field carries its one-line doc
+(``metadata["doc"]``), :data:`PARAMETERS` derives the typed declarations from the
+fields (the ``StereoELAS`` options and ``--set elas.NAME=VALUE`` read it), and
+:data:`PRESETS` holds every preset as the fields it changes from the defaults.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, fields
+import numbers
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from ..parameters import Param, ParamSet
+
+__all__ = ["DEFAULT_PRESET", "PARAMETERS", "PARAM_NAMES", "PRESETS", "PRESET_DOCS", "Params",
+           "parameters_of"]
+
+
+def _p(default: Any, doc: str) -> Any:
+    return field(default=default, metadata={"doc": doc})
 
 
 @dataclass
 class Params:
-    """ELAS parameters. The defaults are the ROBOTICS preset.
+    """ELAS parameters. The field defaults are libelas' ROBOTICS preset.
 
-    See ``reference/elas.md`` (table "Parameters (23) and the two presets") for the meaning
-    of each field. Boolean switches accept ``0/1`` as well as ``False/True``; numbers may
-    also be given as strings (``"128"``), as they come from config files.
+    Values are typed: ``int`` fields take integers, ``float`` fields numbers, ``bool``
+    fields booleans. Text from a config file or ``--set`` is converted at that edge
+    (:func:`bvs.config.convert` through :data:`PARAMETERS`), never here. See
+    ``reference/elas.md`` (table "Parameters (23) and the two presets").
 
     Examples
     --------
@@ -22,56 +42,33 @@ class Params:
     64
     """
 
-    disp_min: int = 0
-    disp_max: int = 255
-    support_threshold: float = 0.85
-    support_texture: int = 10
-    candidate_stepsize: int = 5
-    incon_window_size: int = 5
-    incon_threshold: int = 5
-    incon_min_support: int = 5
-    add_corners: bool = False
-    grid_size: int = 20
-    beta: float = 0.02
-    gamma: float = 3.0
-    sigma: float = 1.0
-    sradius: float = 2.0
-    match_texture: int = 1
-    lr_threshold: int = 2
-    speckle_sim_threshold: float = 1.0
-    speckle_size: int = 200
-    ipol_gap_width: int = 3
-    filter_median: bool = False
-    filter_adaptive_mean: bool = True
-    postprocess_only_left: bool = True
-    subsampling: bool = False
+    disp_min: int = _p(0, "smallest disparity searched")
+    disp_max: int = _p(255, "largest disparity searched")
+    support_threshold: float = _p(0.85, "uniqueness ratio of support matches")
+    support_texture: int = _p(10, "minimum texture of a support point candidate")
+    candidate_stepsize: int = _p(5, "grid step of support candidates (px)")
+    incon_window_size: int = _p(5, "consistency-filter window (grid cells)")
+    incon_threshold: int = _p(5, "disparity difference counted as consistent")
+    incon_min_support: int = _p(5, "consistent neighbours needed")
+    add_corners: bool = _p(False, "add support points at the image corners")
+    grid_size: int = _p(20, "cell size of the disparity candidate grid (px)")
+    beta: float = _p(0.02, "image likelihood weight")
+    gamma: float = _p(3.0, "prior constant")
+    sigma: float = _p(1.0, "prior standard deviation (px)")
+    sradius: float = _p(2.0, "prior search radius (sigmas)")
+    match_texture: int = _p(1, "minimum texture for dense matching (0 = off)")
+    lr_threshold: int = _p(2, "left/right consistency tolerance (px)")
+    speckle_sim_threshold: float = _p(1.0, "disparity similarity within a speckle")
+    speckle_size: int = _p(200, "segments smaller than this (px) are removed")
+    ipol_gap_width: int = _p(3, "largest gap filled by interpolation (px)")
+    filter_median: bool = _p(False, "final median filter")
+    filter_adaptive_mean: bool = _p(True, "final adaptive mean filter")
+    postprocess_only_left: bool = _p(True, "skip post-processing of the right map")
+    subsampling: bool = _p(False, "match every second pixel and row (half size)")
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            kind = {"int": int, "float": float, "bool": bool}[f.type]
-            if isinstance(value, str):  # from a config file or --set name=value
-                text = value.strip().lower()
-                if kind is bool and text in ("true", "yes", "on", "false", "no", "off"):
-                    value = text in ("true", "yes", "on")
-                else:
-                    try:
-                        value = float(text)
-                    except ValueError:
-                        raise ValueError(f"ELAS parameter {f.name} must be a number, got "
-                                         f"{value!r}") from None
-            if kind is bool:
-                if value not in (0, 1):
-                    raise ValueError(f"ELAS parameter {f.name} must be 0/1 or a bool, got "
-                                     f"{value!r}")
-                value = bool(value)
-            elif kind is int:
-                if float(value) != int(value):
-                    raise ValueError(f"ELAS parameter {f.name} must be an integer, got {value!r}")
-                value = int(value)
-            else:
-                value = float(value)
-            setattr(self, f.name, value)
+            setattr(self, f.name, _typed(f.name, _KINDS[f.type], getattr(self, f.name)))
         if self.disp_min < 0 or self.disp_max < self.disp_min:
             raise ValueError(
                 f"ELAS needs 0 <= disp_min <= disp_max, got {self.disp_min}, {self.disp_max}")
@@ -84,42 +81,97 @@ class Params:
     @classmethod
     def robotics(cls) -> Params:
         """The ROBOTICS preset (libelas default): sparse, filtered output."""
-        return cls()
+        return cls.preset("robotics")
 
     @classmethod
     def middlebury(cls) -> Params:
         """The MIDDLEBURY preset: dense output, gaps filled, median filter."""
-        return cls(support_threshold=0.95, add_corners=True, gamma=5.0, sradius=3.0,
-                   match_texture=0, ipol_gap_width=5000, filter_median=True,
-                   filter_adaptive_mean=False, postprocess_only_left=False)
+        return cls.preset("middlebury")
 
     @classmethod
     def thesis(cls) -> Params:
-        """The settings of the original BVS ``StereoELAS`` module (Koester 2013).
+        """The settings of the original BVS ``StereoELAS`` module (Koester 2013), the
+        default of ``bvs stereo``, ``bvs eval`` and the ``StereoELAS`` module.
 
         ROBOTICS with ``support_threshold`` 0.95, ``postprocess_only_left`` off,
         ``add_corners`` on and ``ipol_gap_width`` 30.
         """
-        return cls(support_threshold=0.95, postprocess_only_left=False, add_corners=True,
-                   ipol_gap_width=30)
+        return cls.preset("thesis")
 
     @classmethod
     def preset(cls, name: str) -> Params:
-        """The preset called ``name`` (``robotics``, ``middlebury`` or ``thesis``)."""
-        makers = {"robotics": cls.robotics, "middlebury": cls.middlebury, "thesis": cls.thesis}
+        """The preset called ``name`` (one of :data:`PRESETS`, any case)."""
         try:
-            return makers[name.lower()]()
-        except KeyError:
+            changes = PRESETS[name.lower()]
+        except (KeyError, AttributeError):
             raise ValueError(
-                f"unknown ELAS preset {name!r}; choose one of {', '.join(makers)}") from None
+                f"unknown ELAS preset {name!r}; choose one of {', '.join(PRESETS)}") from None
+        return cls(**changes)
 
     def replace(self, **overrides) -> Params:
         """A copy with some parameters changed; unknown names raise ValueError."""
-        names = {f.name for f in fields(self)}
-        unknown = sorted(set(overrides) - names)
+        unknown = sorted(set(overrides) - set(PARAM_NAMES))
         if unknown:
-            raise ValueError(f"unknown ELAS parameter(s): {', '.join(unknown)}")
+            from ..parameters import did_you_mean
+
+            hint = did_you_mean(unknown[0], PARAM_NAMES) if len(unknown) == 1 else ""
+            raise ValueError(f"unknown ELAS parameter(s): {', '.join(unknown)}{hint}")
         return dataclasses.replace(self, **overrides)
 
 
+_KINDS = {"int": int, "float": float, "bool": bool}
+
+
+def _typed(name: str, kind: type, value: Any) -> Any:
+    """``value`` as ``kind``, refusing text and other types (parse at the edge)."""
+    if kind is bool:
+        if isinstance(value, bool | np.bool_):
+            return bool(value)
+    elif isinstance(value, bool | np.bool_):
+        pass
+    elif kind is int and isinstance(value, numbers.Integral):
+        return int(value)
+    elif kind is int and isinstance(value, numbers.Real):
+        raise ValueError(f"ELAS parameter {name} must be an integer, got {value!r}")
+    elif kind is float and isinstance(value, numbers.Real):
+        return float(value)
+    article = "an" if kind is int else "a"
+    raise ValueError(f"ELAS parameter {name} must be {article} {kind.__name__}, got {value!r} "
+                     f"({type(value).__name__}); text is converted where it is read "
+                     "(bvs.config.convert)")
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "thesis": {"support_threshold": 0.95, "postprocess_only_left": False,
+               "add_corners": True, "ipol_gap_width": 30},
+    "robotics": {},
+    "middlebury": {"support_threshold": 0.95, "add_corners": True, "gamma": 5.0,
+                   "sradius": 3.0, "match_texture": 0, "ipol_gap_width": 5000,
+                   "filter_median": True, "filter_adaptive_mean": False,
+                   "postprocess_only_left": False},
+}
+"""Every ELAS preset: the fields it changes from the defaults (ROBOTICS)."""
+
+PRESET_DOCS: dict[str, str] = {
+    "thesis": "the original BVS StereoELAS settings (Koester 2013)",
+    "robotics": "libelas' ROBOTICS: sparse, filtered output",
+    "middlebury": "libelas' MIDDLEBURY: dense output, gaps filled, median filter",
+}
+
+DEFAULT_PRESET = "thesis"
+"""The preset of ``bvs stereo``, ``bvs eval`` and the ``StereoELAS`` module.
+
+``Params()`` and ``match(params=None)`` keep the libelas defaults (ROBOTICS), the
+reference the parity tests and benchmarks measure against."""
+
 PARAM_NAMES: tuple[str, ...] = tuple(f.name for f in fields(Params))
+
+def parameters_of(cls: type = Params) -> ParamSet:
+    """The typed declarations of a parameter dataclass' fields (type, default, doc)."""
+    return ParamSet("ELAS parameter", tuple(
+        Param(f.name, _KINDS[f.type], f.default, f.metadata.get("doc", ""))
+        for f in fields(cls)))
+
+
+PARAMETERS = parameters_of(Params)
+"""The typed declarations derived from :class:`Params`' fields and docs."""

@@ -101,11 +101,13 @@ def code_fingerprint(stereo: str) -> str:
     """Hash of the source code a cached frame result depends on, so that results made
     by an older ELAS, detector or metric are recomputed, not reused."""
     packages = [Path(ground.__file__).parent, Path(__file__).parent]
-    if stereo in ("elas", "sgbm"):
+    from ..stereo import registry
+
+    if stereo in registry.names():   # the matcher's code, as its registry entry names it
         import importlib
 
-        core = importlib.import_module("bvs.elas" if stereo == "elas" else "bvs.stereo")
-        packages.append(Path(core.__file__).parent)
+        for name in registry.get(stereo).packages:
+            packages.append(Path(importlib.import_module(name).__file__).parent)
     h = hashlib.sha1(stereo.encode())
     for pkg in packages:
         for src in sorted(pkg.glob("*.py")):

@@ -17,7 +17,7 @@ from .aggregate import aggregate, json_safe
 from .cache import clean_stale
 from .frame import FrameResult, Settings, evaluate_frame
 from .metrics import METRIC_KEYS
-from .sources import SOURCES
+from .sources import sources
 from .tables import table_csv, table_md
 
 __all__ = ["evaluate", "parse_settings", "write_report"]
@@ -123,8 +123,8 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     dict
         The ``results.json`` content (``videos``, ``overall``, ``config``).
     """
-    if stereo not in SOURCES:
-        raise DatasetError(f"unknown stereo source {stereo!r}; one of {', '.join(SOURCES)}")
+    if stereo not in sources():
+        raise DatasetError(f"unknown stereo source {stereo!r}; one of {', '.join(sources())}")
     max_deviation = ground.max_deviation(max_deviation, max_deviation_degrees)
     settings = Settings(stereo=stereo, block_size=int(block_size),
                         max_deviation=float(max_deviation),

@@ -1,4 +1,7 @@
-"""Disparity sources of ``bvs eval --stereo``: elas, sgbm, precomputed, gt."""
+"""Disparity sources of ``bvs eval --stereo``: every matcher of the stereo registry
+(:mod:`bvs.stereo.registry`, ELAS with its default preset, the thesis settings) and the
+dataset's own maps, ``precomputed`` (``meta/disparities``) and ``gt``
+(``meta/gt_disparity``)."""
 
 from __future__ import annotations
 
@@ -7,35 +10,36 @@ from typing import Any
 import numpy as np
 
 from ..dataset import Dataset, DatasetError
+from ..stereo import registry
 
-__all__ = ["SOURCES", "disparity_for"]
+__all__ = ["DATASET_SOURCES", "SOURCES", "disparity_for", "sources"]
 
-SOURCES = ("elas", "sgbm", "precomputed", "gt")
-
-
-def _elas(left: np.ndarray, right: np.ndarray, params: dict[str, Any]) -> np.ndarray:
-    from .. import elas  # lazy: numba compile only when asked for
-
-    d1, _ = elas.match(left, right, elas.Params.thesis(), **params)
-    return d1
+#: Sources read from the dataset instead of computed.
+DATASET_SOURCES = ("precomputed", "gt")
 
 
-def _sgbm(left: np.ndarray, right: np.ndarray, params: dict[str, Any]) -> np.ndarray:
-    from .. import stereo
+def sources() -> tuple[str, ...]:
+    """Every ``--stereo`` value: the registry's matchers, then the dataset's maps."""
+    return (*registry.names(), *DATASET_SOURCES)
 
-    return stereo.match(left, right, algorithm="sgbm3way", **params)
+
+#: The sources at import time (:func:`sources` sees matchers registered later too).
+SOURCES = sources()
 
 
 def disparity_for(ds: Dataset, video: str, frame: int, stereo: str,
                   params: dict[str, Any] | None = None) -> np.ndarray:
-    """The disparity map of one frame from the chosen source (float32, invalid < 0)."""
+    """The disparity map of one frame from the chosen source (float32, invalid < 0).
+
+    ``params`` are typed parameters of the matcher (see its registry entry).
+    """
     params = dict(params or {})
     if stereo == "gt":
         return ds.gt_disparity(video, frame)
     if stereo == "precomputed":
         return ds.disparity(video, frame)
-    if stereo in ("elas", "sgbm"):
+    if stereo in registry.names():
         left = ds.left(video, frame, grey=True)
         right = ds.right(video, frame, grey=True)
-        return _elas(left, right, params) if stereo == "elas" else _sgbm(left, right, params)
-    raise DatasetError(f"unknown --stereo {stereo!r}; one of {', '.join(SOURCES)}")
+        return registry.get(stereo).match(left, right, **params)
+    raise DatasetError(f"unknown --stereo {stereo!r}; one of {', '.join(sources())}")

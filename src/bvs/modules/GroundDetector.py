@@ -1,17 +1,18 @@
 """GroundDetector: the accessible section of a disparity map (thesis 4.1.3–4.1.4).
 
 A thin adapter over :func:`bvs.ground.detect`; figure 4.1 connects it as
-``ground(GroundDetector.GroundDetector).in(elas.outL)``.
+``ground(GroundDetector.GroundDetector).in(elas.outL)``. Its options ``blockSize``,
+``maxDeviation``, ``maxDeviationDegrees`` and ``minValidFraction`` are derived from the
+detector's one parameter declaration, :data:`bvs.ground.PARAMETERS`.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 import bvs
 from bvs import ground
+from bvs.parameters import attach
 
 
 class GroundDetector(bvs.Module):
@@ -24,12 +25,7 @@ class GroundDetector(bvs.Module):
     outScore = bvs.Output(np.ndarray, doc="critical threshold per pixel, float32 (inf: never)")
     outAngles = bvs.Output(np.ndarray, doc="block angles θ in [0, π], float64 (NaN: rejected)")
 
-    blockSize = bvs.Option(int, ground.DEFAULT_BLOCK_SIZE, "block edge in pixels")
-    maxDeviation = bvs.Option(float, float(ground.DEFAULT_MAX_DEVIATION),
-                              "allowed deviation of θ from π/2, radians")
-    maxDeviationDegrees = bvs.Option(float, 0.0, "the same in degrees; used when > 0")
-    minValidFraction = bvs.Option(float, ground.DEFAULT_MIN_VALID_FRACTION,
-                                  "blocks with fewer valid disparities are obstacles")
+    # blockSize, maxDeviation, maxDeviationDegrees, minValidFraction: attached below
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -38,9 +34,7 @@ class GroundDetector(bvs.Module):
     @property
     def threshold(self) -> float:
         """The threshold in use: ``maxDeviationDegrees`` when > 0, else ``maxDeviation``."""
-        if self.maxDeviationDegrees > 0:
-            return math.radians(self.maxDeviationDegrees)
-        return float(self.maxDeviation)
+        return ground.max_deviation(self.maxDeviation, self.maxDeviationDegrees)
 
     def execute(self):
         d = self.inDisparity.receive()
@@ -56,3 +50,7 @@ class GroundDetector(bvs.Module):
             image = self.inImage.peek() if self.inImage.connected else None
             self.out1.send(ground.render(r, d, image))
         return bvs.Status.OK
+
+
+attach(GroundDetector, {p.option_name: bvs.Option(p.type, p.default, p.doc)
+                        for p in ground.PARAMETERS})

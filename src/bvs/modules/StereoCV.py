@@ -1,7 +1,9 @@
 """StereoCV: OpenCV stereo matchers, switchable at runtime (thesis 3.4.3).
 
-A thin adapter over :func:`bvs.stereo.make_matcher`. ``set stereo.algorithm=sgbm`` (or
-any parameter) in the shell rebuilds the matcher before the next round. The CUDA
+A thin adapter over :func:`bvs.stereo.make_matcher`; the algorithms and their
+parameters are those of the stereo registry (:mod:`bvs.stereo.registry`).
+``set stereo.algorithm=sgbm`` (or any parameter) in the shell rebuilds the matcher
+before the next round. The CUDA
 matchers (``cuda_bm``, ``cuda_bp``, ``cuda_csbp``) need an OpenCV build with CUDA and a
 device; otherwise selecting them logs a clear error and the previous matcher stays.
 """
@@ -12,11 +14,8 @@ import numpy as np
 
 import bvs
 from bvs.errors import BVSError
-from bvs.stereo import ALGORITHMS, DEFAULTS, cuda_available, make_matcher, receive_pair
-
-_PARAMS = ("minDisparity", "numDisparities", "blockSize", "P1", "P2", "disp12MaxDiff",
-           "preFilterCap", "uniquenessRatio", "speckleWindowSize", "speckleRange",
-           "textureThreshold", "preFilterSize", "iterations", "levels")
+from bvs.parameters import attach
+from bvs.stereo import PARAMETERS, cuda_available, make_matcher, receive_pair, registry
 
 
 class StereoCV(bvs.Module):
@@ -27,27 +26,10 @@ class StereoCV(bvs.Module):
     outL = bvs.Output(np.ndarray, doc="left disparity, float32 px, invalid -10")
     outR = bvs.Output(np.ndarray, doc="right disparity (computed only when connected)")
 
-    algorithm = bvs.Option(str, "sgbm3way", "bm, sgbm, sgbm3way, hh, hh4, cuda_bm, cuda_bp, "
-                           "cuda_csbp", choices=ALGORITHMS)
-    minDisparity = bvs.Option(int, DEFAULTS["minDisparity"], "smallest disparity searched")
-    numDisparities = bvs.Option(int, DEFAULTS["numDisparities"], "disparity range, a multiple "
-                                "of 16")
-    blockSize = bvs.Option(int, DEFAULTS["blockSize"], "odd matching window edge (bm: >= 5)")
-    P1 = bvs.Option(int, DEFAULTS["P1"], "SGBM small-change penalty (0: 8*channels*block^2)")
-    P2 = bvs.Option(int, DEFAULTS["P2"], "SGBM large-change penalty (0: 32*channels*block^2)")
-    disp12MaxDiff = bvs.Option(int, DEFAULTS["disp12MaxDiff"], "left-right check tolerance "
-                               "(px; < 0 off)")
-    preFilterCap = bvs.Option(int, DEFAULTS["preFilterCap"], "clip of the prefiltered image")
-    uniquenessRatio = bvs.Option(int, DEFAULTS["uniquenessRatio"], "margin in % the best cost "
-                                 "must win by")
-    speckleWindowSize = bvs.Option(int, DEFAULTS["speckleWindowSize"], "max speckle area "
-                                   "removed (0: off)")
-    speckleRange = bvs.Option(int, DEFAULTS["speckleRange"], "disparity variation within a "
-                              "speckle")
-    textureThreshold = bvs.Option(int, DEFAULTS["textureThreshold"], "bm: minimum texture")
-    preFilterSize = bvs.Option(int, DEFAULTS["preFilterSize"], "bm: prefilter window")
-    iterations = bvs.Option(int, DEFAULTS["iterations"], "cuda_bp/cuda_csbp: iterations")
-    levels = bvs.Option(int, DEFAULTS["levels"], "cuda_bp/cuda_csbp: pyramid levels")
+    algorithm = bvs.Option(str, "sgbm3way", ", ".join(registry.opencv_names()),
+                           choices=registry.opencv_names())
+    # the matcher parameters (minDisparity, numDisparities, blockSize, ...) are attached
+    # below from bvs.stereo.PARAMETERS, the declaration --set sgbm.NAME=VALUE reads too
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -55,7 +37,7 @@ class StereoCV(bvs.Module):
         self._dirty = True
 
     def _build(self):
-        params = {k: getattr(self, k) for k in _PARAMS}
+        params = {p.name: getattr(self, p.name) for p in PARAMETERS}
         return make_matcher(self.algorithm, **params)
 
     def setup(self) -> None:
@@ -89,3 +71,6 @@ class StereoCV(bvs.Module):
                              np.ascontiguousarray(left[:, ::-1]))
             self.outR.send(np.ascontiguousarray(r[:, ::-1]))
         return bvs.Status.OK
+
+
+attach(StereoCV, {p.name: bvs.Option(p.type, p.default, p.doc) for p in PARAMETERS})

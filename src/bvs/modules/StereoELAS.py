@@ -1,9 +1,10 @@
 """StereoELAS: ELAS disparity maps of a rectified stereo pair (thesis section 4.1.2).
 
 A thin adapter over :func:`bvs.elas.match`. ``preset`` picks the parameter set
-(``thesis``, the original BVS module's settings, by default); every ELAS parameter can be
-overridden by its own name (``disp_max = 128``) in the config or with ``set`` at
-runtime.
+(``thesis``, the original BVS module's settings, by default, as ``bvs stereo`` and
+``bvs eval``); every ELAS parameter can be overridden by its own name
+(``disp_max = 128``) in the config or with ``set`` at runtime. The parameter options are
+derived from :class:`bvs.elas.Params`' fields, so a new field is a new option.
 
 Geometry options:
 
@@ -29,16 +30,10 @@ import numpy as np
 import bvs
 from bvs import elas
 from bvs.errors import BVSError
-from bvs.stereo import receive_pair, to_gray
+from bvs.parameters import attach
+from bvs.stereo import receive_pair, registry, to_gray
 
-PRESETS = ("thesis", "robotics", "middlebury")
-
-
-def _elas(kind, doc: str) -> bvs.Option:
-    """An ELAS parameter option; unset (None) means the preset's value."""
-    return bvs.Option(kind, None, f"{doc} (unset: the preset's value)")
-
-
+_ELAS = registry.get("elas")
 
 
 class StereoELAS(bvs.Module):
@@ -49,38 +44,15 @@ class StereoELAS(bvs.Module):
     outL = bvs.Output(np.ndarray, doc="left disparity, float32 px, invalid -10")
     outR = bvs.Output(np.ndarray, doc="right disparity (computed only when connected)")
 
-    preset = bvs.Option(str, "thesis", "parameter preset: thesis (original BVS), robotics "
-                        "or middlebury", choices=PRESETS)
+    preset = bvs.Option(str, _ELAS.default_preset, "parameter preset: " + "; ".join(
+        f"{k} ({v})" for k, v in _ELAS.presets.items()), choices=tuple(_ELAS.presets))
     scalingFactor = bvs.Option(float, 1.0, "downscale both images by this factor before "
                                "matching (0 < s <= 1; outputs stay at that scale)")
     discardTopLines = bvs.Option(int, 0, "rows cut from the top before matching (output -10)")
     discardBottomLines = bvs.Option(int, 0, "rows cut from the bottom before matching "
                                     "(output -10)")
-
-    # the 23 ELAS parameters; None = the preset's value
-    disp_min = _elas(int, "smallest disparity searched")
-    disp_max = _elas(int, "largest disparity searched")
-    support_threshold = _elas(float, "uniqueness ratio of support matches")
-    support_texture = _elas(int, "minimum texture of a support point candidate")
-    candidate_stepsize = _elas(int, "grid step of support candidates (px)")
-    incon_window_size = _elas(int, "consistency-filter window (grid cells)")
-    incon_threshold = _elas(int, "disparity difference counted as consistent")
-    incon_min_support = _elas(int, "consistent neighbours needed")
-    add_corners = _elas(bool, "add support points at the image corners")
-    grid_size = _elas(int, "cell size of the disparity candidate grid (px)")
-    beta = _elas(float, "image likelihood weight")
-    gamma = _elas(float, "prior constant")
-    sigma = _elas(float, "prior standard deviation (px)")
-    sradius = _elas(float, "prior search radius (sigmas)")
-    match_texture = _elas(int, "minimum texture for dense matching (0 = off)")
-    lr_threshold = _elas(int, "left/right consistency tolerance (px)")
-    speckle_sim_threshold = _elas(float, "disparity similarity within a speckle")
-    speckle_size = _elas(int, "segments smaller than this (px) are removed")
-    ipol_gap_width = _elas(int, "largest gap filled by interpolation (px)")
-    filter_median = _elas(bool, "final median filter")
-    filter_adaptive_mean = _elas(bool, "final adaptive mean filter")
-    postprocess_only_left = _elas(bool, "skip post-processing of the right map")
-    subsampling = _elas(bool, "match every second pixel and row (half size)")
+    # the 23 ELAS parameters (disp_max, ...) are attached below from elas.PARAMETERS,
+    # i.e. from elas.Params' fields and their docs; unset (None) = the preset's value
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -90,8 +62,8 @@ class StereoELAS(bvs.Module):
     def params(self) -> elas.Params:
         """The ELAS parameters: the preset with every option that is set."""
         if self._params is None:
-            overrides = {n: getattr(self, n) for n in elas.PARAM_NAMES
-                         if getattr(self, n) is not None}
+            overrides = {p.name: getattr(self, p.name) for p in elas.PARAMETERS
+                         if getattr(self, p.name) is not None}
             try:
                 self._params = elas.Params.preset(self.preset).replace(**overrides)
             except ValueError as exc:
@@ -99,6 +71,8 @@ class StereoELAS(bvs.Module):
         return self._params
 
     def setup(self) -> None:
+        if _ELAS.compile_pending is not None and _ELAS.compile_pending():
+            self.log.info("%s", _ELAS.compile_message)
         if not 0 < self.scalingFactor <= 1:
             raise BVSError(f"module {self.id!r}: option scalingFactor must be in (0, 1], got "
                            f"{self.scalingFactor}")
@@ -161,3 +135,7 @@ class StereoELAS(bvs.Module):
         if d2 is not None:
             self.outR.send(d2)
         return bvs.Status.OK
+
+
+attach(StereoELAS, {p.name: bvs.Option(p.type, None, f"{p.doc} (unset: the preset's value)")
+                    for p in elas.PARAMETERS})

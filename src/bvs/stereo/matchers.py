@@ -9,6 +9,7 @@ converted here.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,17 +17,15 @@ import cv2
 import numpy as np
 
 from ..errors import BVSError
+from ..parameters import did_you_mean
+from .params import ALGORITHMS, CPU_ALGORITHMS, CUDA_ALGORITHMS, PARAMETERS
 
 __all__ = [
-    "ALGORITHMS", "CPU_ALGORITHMS", "CUDA_ALGORITHMS", "INVALID", "Matcher", "cuda_available",
-    "make_matcher", "match", "match_pair", "to_gray",
+    "ALGORITHMS", "CPU_ALGORITHMS", "CUDA_ALGORITHMS", "DEFAULTS", "INVALID", "PARAMETERS",
+    "Matcher", "cuda_available", "make_matcher", "match", "match_pair", "to_gray",
 ]
 
 INVALID = -10.0
-CPU_ALGORITHMS = ("bm", "sgbm", "sgbm3way", "hh", "hh4")
-CUDA_ALGORITHMS = ("cuda_bm", "cuda_bp", "cuda_csbp")
-ALGORITHMS = CPU_ALGORITHMS + CUDA_ALGORITHMS
-
 _SGBM_MODES = {
     "sgbm": cv2.StereoSGBM_MODE_SGBM,
     "sgbm3way": cv2.StereoSGBM_MODE_SGBM_3WAY,
@@ -34,23 +33,8 @@ _SGBM_MODES = {
     "hh4": cv2.StereoSGBM_MODE_HH4,
 }
 
-#: Default parameters (OpenCV names in camelCase, as the module options).
-DEFAULTS: dict[str, Any] = {
-    "minDisparity": 0,
-    "numDisparities": 64,
-    "blockSize": 5,
-    "P1": 0,                 # 0 = 8 * channels * blockSize^2 (OpenCV sample heuristic)
-    "P2": 0,                 # 0 = 32 * channels * blockSize^2
-    "disp12MaxDiff": 1,
-    "preFilterCap": 63,
-    "uniquenessRatio": 10,
-    "speckleWindowSize": 100,
-    "speckleRange": 2,
-    "textureThreshold": 10,  # bm only
-    "preFilterSize": 9,      # bm only
-    "iterations": 5,         # cuda_bp / cuda_csbp
-    "levels": 5,             # cuda_bp / cuda_csbp
-}
+#: Default parameters by name, derived from :data:`PARAMETERS`.
+DEFAULTS: dict[str, Any] = PARAMETERS.defaults()
 
 
 def cuda_available() -> bool:
@@ -108,10 +92,15 @@ class Matcher:
         if a not in ALGORITHMS:
             raise BVSError(f"unknown stereo algorithm '{self.algorithm}' "
                            f"(choose from {', '.join(ALGORITHMS)})")
-        unknown = set(self.params) - set(DEFAULTS)
+        unknown = sorted(set(self.params) - set(DEFAULTS))
         if unknown:
-            raise BVSError(f"unknown stereo parameter(s) {', '.join(sorted(unknown))} "
+            hint = did_you_mean(unknown[0], DEFAULTS) if len(unknown) == 1 else ""
+            raise BVSError(f"unknown stereo parameter(s) {', '.join(unknown)}{hint} "
                            f"(known: {', '.join(DEFAULTS)})")
+        for name, value in self.params.items():  # typed values only: text is parsed upstream
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+                raise BVSError(f"stereo parameter {name} must be an int, got {value!r} "
+                               f"({type(value).__name__})")
         p = {**DEFAULTS, **self.params}
         nd = int(p["numDisparities"])
         if nd <= 0 or nd % 16:

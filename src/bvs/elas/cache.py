@@ -1,0 +1,48 @@
+"""Whether the compiled ELAS kernels are ready: numba's on-disk cache (``cache=True``).
+
+The first call in a fresh install compiles every kernel (about 10 s on 2 cores); the
+tools print one line then (:data:`COMPILE_MESSAGE`) instead of a silent wait.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import numba
+
+__all__ = ["COMPILE_MESSAGE", "compile_pending", "kernels"]
+
+COMPILE_MESSAGE = "compiling ELAS kernels, once (about 10 s)..."
+
+_STAGES = ("descriptor", "support", "grid", "dense", "postprocess")
+
+
+def kernels() -> list[numba.core.dispatcher.Dispatcher]:
+    """The numba dispatchers of the ELAS stages that numba caches on disk (helpers
+    with ``inline="always"`` are compiled into their callers, not cached alone)."""
+    found = []
+    for stage in _STAGES:
+        mod = importlib.import_module(f"{__package__}.{stage}")
+        found += [v for v in vars(mod).values()
+                  if isinstance(v, numba.core.dispatcher.Dispatcher)
+                  and v.targetoptions.get("inline", "never") != "always"]
+    return found
+
+
+def _on_disk(dispatcher) -> bool:
+    """True when numba's cache index of ``dispatcher`` exists and matches its source."""
+    try:
+        index = dispatcher._cache._cache_file._load_index()  # {} when absent or stale
+    except Exception:  # noqa: BLE001 - numba internals: treat as not cached
+        return False
+    return bool(index)
+
+
+def compile_pending() -> bool:
+    """True when a match in this process will compile kernels first (cold cache).
+
+    A kernel is ready when this process already compiled it, or numba's cache holds
+    it for the current source. Uses numba's cache index (a private API); when that
+    cannot be read the kernel counts as not cached.
+    """
+    return any(not k.signatures and not _on_disk(k) for k in kernels())
