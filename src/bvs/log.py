@@ -9,7 +9,8 @@ different threads never interleave.
 Config (section ``[bvs]``): ``logSystem`` (off disables the ``bvs`` loggers, not the
 host program's; a disabled call then costs one cached level check), ``logVerbosity``
 (global cap),
-``logConsole`` (on), ``logFile`` (a path; ``+path`` appends), ``logColors``.
+``logConsole`` (on), ``logFile`` (a path relative to the config file; ``+path``
+appends), ``logColors``.
 Section ``[logger]``: ``NAME = LEVEL`` per logger (a module id, or ``bvs``).
 """
 
@@ -123,8 +124,14 @@ def configure(config: Config | None = None, stream=None) -> logging.Logger:
     target = get("logFile", str, "")
     if target:
         mode = "a" if target.startswith("+") else "w"
+        path = target.lstrip("+")
+        e = config.entry("bvs", "logFile") if config is not None else None
+        if e is not None:  # relative to the folder of the config file that names it
+            from .config import resolve_path
+
+            path = resolve_path(path, e.base_dir)
         try:
-            fh = logging.FileHandler(target.lstrip("+"), mode=mode, encoding="utf-8")
+            fh = logging.FileHandler(path, mode=mode, encoding="utf-8")
         except OSError as exc:
             from .errors import ConfigError
 

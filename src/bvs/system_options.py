@@ -30,7 +30,8 @@ SYSTEM_OPTIONS: dict[str, Option] = {
     "logSystem": Option(bool, True, "off disables every bvs logger"),
     "logVerbosity": Option(int, 2, "global level cap: 0 error .. 3 debug, 4+ user levels"),
     "logConsole": Option(bool, True, "log to standard error"),
-    "logFile": Option(str, "", "also log to this file ('+FILE' appends)"),
+    "logFile": Option(str, "", "also log to this file (relative to the config file; "
+                      "'+FILE' appends)"),
     "logColors": Option(bool, False, "colour console lines by level"),
 }
 for _name, _opt in SYSTEM_OPTIONS.items():
