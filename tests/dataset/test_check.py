@@ -131,3 +131,11 @@ def test_check_json(tmp_path, capsys):
     assert main(["dataset", "check", str(root), "--json", "--stereo", "gt"]) == 1
     data = json.loads(capsys.readouterr().out)
     assert data["ok"] is False and "not binary" in data["problems"][0]
+
+
+def test_asked_for_video_names(tmp_path):
+    root = _good(tmp_path)
+    assert check(root, videos=["../walk"]).problems == [
+        "--video: video name '../walk' must be a plain folder name (no path separator)"]
+    (problem,) = check(root, videos=["nope"]).problems
+    assert problem.endswith("nope: video folder missing (asked for)")

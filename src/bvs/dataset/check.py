@@ -133,7 +133,8 @@ def check(root: layout.PathLike, stereo: str | None = None,
             break
         bad_name = layout.video_name_problem(name)
         if bad_name:
-            report.problems.append(f"{layout.videos_path(ds.root)}: {bad_name}")
+            where = "--video" if ds._videos else layout.videos_path(ds.root)
+            report.problems.append(f"{where}: {bad_name}")
             report.videos.append(VideoSummary(name))
             continue
         _check_video(ds, name, needs, stereo is None or "right" in needs, report)
