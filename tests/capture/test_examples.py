@@ -3,6 +3,7 @@ data generated here: record a stereo pair, calibrate from saved shots, rectify +
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import cv2
@@ -16,6 +17,13 @@ from bvs.cli.main import main
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 W, H = 640, 480
+
+
+def example(folder: Path, name: str) -> str:
+    """A copy of ``examples/name`` in ``folder``: relative paths in a config resolve
+    against its own folder, so the copy reads and writes there."""
+    shutil.copy(EXAMPLES / name, folder / name)
+    return str(folder / name)
 
 
 def write_videos(paths, pairs):
@@ -35,7 +43,7 @@ def test_record_stereo_example(tmp_path, monkeypatch):
     Path("cams").mkdir()
     write_videos(["cams/a.avi", "cams/b.avi"], pairs)
     # video files stand in for the two cameras (cameraIndex takes URLs / paths)
-    rc = main(["run", str(EXAMPLES / "record_stereo.conf"), "--no-shell",
+    rc = main(["run", example(tmp_path, "record_stereo.conf"), "--no-shell",
                "--set", "cameras.cameraIndex=cams/a.avi,cams/b.avi"])
     assert rc == 0
     for node, name in ((0, "left"), (1, "right")):
@@ -54,7 +62,7 @@ def calib_dir(tmp_path_factory):
         save_shot(str(d / "calibration" / "shots"), k, [a, b])
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(d)
-        assert main(["run", str(EXAMPLES / "calibrate_from_shots.conf"), "--no-shell"]) == 0
+        assert main(["run", example(d, "calibrate_from_shots.conf"), "--no-shell"]) == 0
     return d
 
 
@@ -84,7 +92,7 @@ def test_rectify_and_match_example(calibrated):
              for _ in range(3)]
     Path("recordings").mkdir()
     write_videos(["recordings/left.avi", "recordings/right.avi"], pairs)
-    assert main(["run", str(EXAMPLES / "rectify_and_match.conf"), "--no-shell"]) == 0
+    assert main(["run", example(Path.cwd(), "rectify_and_match.conf"), "--no-shell"]) == 0
     files = sorted(Path("disparities").glob("disp_*.tiff"))
     assert [f.name for f in files] == ["disp_00000.tiff", "disp_00001.tiff", "disp_00002.tiff"]
     c = calibrated
