@@ -33,6 +33,9 @@ SYSTEM_OPTIONS: dict[str, Option] = {
     "logFile": Option(str, "", "also log to this file (relative to the config file; "
                       "'+FILE' appends)"),
     "logColors": Option(bool, False, "colour console lines by level"),
+    "maxExecuteTime": Option(float, 0.0, "default of every module's maxExecuteTime: ms one "
+                             "execute() may take before a warning and onError (0: no limit)",
+                             min=0),
 }
 for _name, _opt in SYSTEM_OPTIONS.items():
     _opt.name = _opt.attr = _name
