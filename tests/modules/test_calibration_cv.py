@@ -265,3 +265,16 @@ def test_bvs_run_without_shots_is_one_line_and_non_zero(tmp_path):
     assert len(errors) == 1 and "'calib'" in errors[0] and "noshots" in errors[0], p.stderr
     others = [ln for ln in lines if ln not in errors]        # at most a run summary
     assert len(others) <= 1 and all(ln.startswith("bvs") for ln in others), p.stderr
+
+
+def test_runtime_options_reach_the_session(tmp_path):
+    mod = make(tmp_path)
+    mod.setup()
+    mod.set_option("autoShotDelay", 5.0)
+    mod.set_option("numDetections", 4)
+    mod.set_option("saveImages", True)
+    s = mod.session
+    assert (s.auto_shot_delay, s.num_detections, s.save_images, s.wanted) == (5.0, 4, True, 4)
+    mod.set_option("takeShot", True)
+    mod.set_option("autoShotDelay", 0.0)
+    assert s.shot_due()                                # the request waits for the pattern
