@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-SOURCES = ("elas", "sgbm", "precomputed", "gt")
-
 
 def register(subparsers) -> None:
     # descriptions are not %-formatted by argparse (help strings are): single % here
@@ -35,8 +33,11 @@ def register(subparsers) -> None:
                          "left/right and label size mismatches, non-binary labels, a video "
                          "list that is not UTF-8. Exit 0 when there are none, 1 otherwise.")
     chk.add_argument("directory", metavar="DIR", help="dataset folder")
-    chk.add_argument("--stereo", choices=SOURCES, default=None,
-                     help="also require what `bvs eval --stereo` needs")
+    from ..eval.sources import sources  # the one list: stereo registry + dataset maps
+
+    chk.add_argument("--stereo", choices=sources(), default=None, metavar="SOURCE",
+                     help="also require what `bvs eval --stereo SOURCE` needs ("
+                     + ", ".join(sources()) + ")")
     chk.add_argument("--video", dest="videos", action="append", default=None,
                      metavar="NAME", help="only this video (repeatable)")
     chk.add_argument("--json", action="store_true",
