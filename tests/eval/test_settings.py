@@ -102,3 +102,21 @@ def test_ground_parameters_are_declared_once():
         assert opts[p.alias].default == p.default and opts[p.alias].type is p.type
     assert {p.name for p in ground.PARAMETERS} == {
         "block_size", "max_deviation", "max_deviation_degrees", "min_valid_fraction"}
+
+
+def test_eval_says_when_elas_compiles_first(tmp_path, monkeypatch, caplog):
+    import bvs.elas
+    from bvs import eval as beval
+
+    def fake_match(left, right, params=None, **overrides):
+        d = np.full(left.shape, 5.0, np.float32)
+        return d, d
+
+    ds = make_dataset(tmp_path / "ds")
+    monkeypatch.setattr(bvs.elas, "match", fake_match)
+    caplog.set_level("INFO", logger="bvs")
+    for cold in (True, False):
+        caplog.clear()
+        monkeypatch.setattr(bvs.elas, "compile_pending", lambda cold=cold: cold)
+        beval.evaluate(ds, None, stereo="elas", videos=["walk"], progress=False)
+        assert (bvs.elas.COMPILE_MESSAGE in caplog.text) is cold

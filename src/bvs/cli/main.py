@@ -43,7 +43,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     if not logging.getLogger().handlers:
-        logging.basicConfig(level=logging.INFO, format="[%(levelname).1s|%(name)s] %(message)s")
+        from .. import log as bvslog
+
+        bvslog.configure()  # every tool logs as the framework does: "[level|name] message"
     try:
         return int(args.func(args) or 0)
     except (BVSError, OSError) as exc:  # user errors and unusable files/ports: one line

@@ -56,6 +56,15 @@ def parse_settings(assignments: list[str] | None, stereo: str = "gt") -> dict[st
     return out
 
 
+def _announce_compile(stereo: str) -> None:
+    """One line when the matcher compiles first (ELAS with a cold numba cache)."""
+    from ..stereo import registry
+
+    method = registry.get(stereo) if stereo in registry.names() else None
+    if method is not None and method.compile_pending is not None and method.compile_pending():
+        log.info("%s", method.compile_message)
+
+
 def _default_preset(stereo: str) -> str | None:
     """The preset the matcher ran with (its registry default), None for the others."""
     from ..stereo import registry
@@ -147,6 +156,7 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         clean_stale(cache_dir.parent)   # temporary files of crashed runs
     jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None)
             for v, f in tasks]
+    _announce_compile(stereo)
     results = _run(jobs, workers, progress)
     order = {t: i for i, t in enumerate(tasks)}
     results.sort(key=lambda r: order[(r.video, r.frame)])
