@@ -5,11 +5,23 @@ from __future__ import annotations
 import json
 import logging
 import os
+from pathlib import Path
 
 import pytest
 
 from bvs.cli.main import main
-from bvs.config import TRUE_WORDS, Config, convert, parse_value, to_bool
+from bvs.config import (
+    BOOL_WORDS_TEXT,
+    FALSE_WORDS,
+    MAX_INCLUDE_DEPTH,
+    TRUE_WORDS,
+    Config,
+    convert,
+    parse_bool,
+    parse_value,
+    resolve_path,
+    to_bool,
+)
 from bvs.errors import ConfigError
 
 # Figure 3.2, with the PDF extraction repaired: `option5` and `=value` are one line,
@@ -303,3 +315,153 @@ def test_from_string_source_uses_base_dir(tmp_path):
     cfg = Config.from_string("source inc.conf\n", base_dir=str(tmp_path))
     assert cfg.get("i", "v", int) == 1
     assert cfg.files == [os.path.join(str(tmp_path), "inc.conf")]
+
+
+# -- strict booleans (one word list) ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("word", sorted(FALSE_WORDS))
+def test_false_words(word):
+    assert parse_bool(word) is False
+    assert Config.from_string(f"[a]\nb = {word}\n").get("a", "b", bool) is False
+
+
+def test_word_lists_are_three_spellings_of_the_same_words():
+    assert {w.lower() for w in TRUE_WORDS} == {"1", "true", "on", "yes"}
+    assert {w.lower() for w in FALSE_WORDS} == {"0", "false", "off", "no"}
+    assert not TRUE_WORDS & FALSE_WORDS
+    for words in (TRUE_WORDS, FALSE_WORDS):
+        assert all(w in BOOL_WORDS_TEXT for w in words)
+
+
+@pytest.mark.parametrize("word", ["tRuE", "yEs", "2", "", "y", "enabled", "True!"])
+def test_typed_bool_refuses_other_words(word):
+    cfg = Config.from_string(f"[sec]\nflag = {word}\n", name="b.conf")
+    with pytest.raises(ConfigError) as exc:
+        cfg.get("sec", "flag", bool)
+    assert str(exc.value) == (f"b.conf:2: option sec.flag: {word!r} is not a boolean; "
+                              f"accepted words: {BOOL_WORDS_TEXT}")
+    with pytest.raises(ConfigError, match="is not a boolean"):
+        convert(["true", word], list[bool])
+
+
+# -- origins: every value knows its file, line and folder ------------------------------------
+
+
+def test_plus_equal_keeps_the_origin_of_every_element(tmp_path):
+    write(tmp_path / "sub" / "inc.conf", "[s]\nl += c\n")
+    p = write(tmp_path / "m.conf", "[s]\nl = a, b\nsource sub/inc.conf\n[s]\nl += d\n")
+    e = Config.from_file(p).entry("s", "l")
+    assert e.value == ["a", "b", "c", "d"]
+    assert [o.where for o in e.element_origins()] == [
+        f"{p}:2", f"{p}:2", f"{tmp_path / 'sub' / 'inc.conf'}:2", f"{p}:5"]
+    assert [o.base_dir for o in e.element_origins()] == [
+        str(tmp_path), str(tmp_path), str(tmp_path / "sub"), str(tmp_path)]
+    assert e.where == f"{p}:5"  # the entry itself: where it was last set
+
+
+def test_plus_equal_appends_in_place_and_redefinition_resets(tmp_path):
+    text = "[s]\nx = 0\n" + "".join(f"x += {i}\n" for i in range(1, 2000)) + "y += only\n"
+    cfg = Config.from_string(text, name="big")
+    assert cfg.get("s", "x", list[int]) == list(range(2000))
+    assert len(cfg.entry("s", "x").element_origins()) == 2000
+    assert cfg.entry("s", "x").element_origins()[-1].where == "big:2001"
+    assert cfg.raw("s", "y") == ["only"]
+    cfg2 = Config.from_string("[s]\nx = a\nx += b\nx = c\n", name="r")
+    assert cfg2.raw("s", "x") == "c"
+    assert [o.where for o in cfg2.entry("s", "x").element_origins()] == ["r:4"]
+
+
+def test_set_entries_name_the_assignment_and_the_working_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cfg = Config()
+    cfg.set("a.x = 1")
+    e = cfg.entry("a", "x")
+    assert e.where == "--set a.x = 1"
+    assert e.base_dir == str(tmp_path)
+    cfg.set("a.y=zz", "set")
+    with pytest.raises(ConfigError, match=r"^set a\.y=zz: option a\.y: cannot convert 'zz'"):
+        cfg.get("a", "y", int)
+
+
+def test_resolve_path():
+    assert resolve_path("x/../y.png", "/c") == "/c/y.png"
+    assert resolve_path("rtsp://cam/1", "/c") == "rtsp://cam/1"
+    assert resolve_path("rel", None) == "rel"
+    assert resolve_path("~/f", "/c") == os.path.expanduser("~/f")
+
+
+# -- includes: a depth limit instead of a RecursionError -------------------------------------
+
+
+def _chain(tmp_path, n):
+    for i in range(n):
+        nxt = f"source c{i + 1}.conf\n" if i < n - 1 else ""
+        write(tmp_path / f"c{i}.conf", f"[s{i}]\nx = {i}\n{nxt}")
+    return tmp_path / "c0.conf"
+
+
+def test_includes_up_to_the_limit_work(tmp_path):
+    cfg = Config.from_file(_chain(tmp_path, MAX_INCLUDE_DEPTH))
+    assert cfg.get(f"s{MAX_INCLUDE_DEPTH - 1}", "x", int) == MAX_INCLUDE_DEPTH - 1
+
+
+@pytest.mark.parametrize("n", [MAX_INCLUDE_DEPTH + 1, 500])
+def test_deeper_includes_are_a_clear_error(tmp_path, n):
+    with pytest.raises(ConfigError) as exc:
+        Config.from_file(_chain(tmp_path, n))
+    msg = str(exc.value)
+    last = MAX_INCLUDE_DEPTH - 1
+    assert msg.startswith(f"{tmp_path / f'c{last}.conf'}:3: source nested deeper than "
+                          f"{MAX_INCLUDE_DEPTH} levels (")
+    assert msg.endswith(f"c{MAX_INCLUDE_DEPTH}.conf)")
+    assert MAX_INCLUDE_DEPTH == 64
+
+
+def test_cli_deep_includes_exit_2_without_traceback(tmp_path, capsys):
+    assert main(["config", str(_chain(tmp_path, 200)), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "nested deeper than 64 levels" in err and "Traceback" not in err
+
+
+# -- tolerant parsing (bvs config --check) ----------------------------------------------------
+
+
+def test_tolerant_parse_collects_every_faulty_line(tmp_path):
+    p = write(tmp_path / "t.conf", "[a]\nx = 1\nwords only\n[b\ny = 'open\nz = 2\n"
+                                   "source missing.conf\n")
+    with pytest.raises(ConfigError, match=r"t\.conf:3:"):
+        Config.from_file(p)
+    cfg = Config.from_file(p, tolerant=True)
+    assert [str(e).split(": ")[0] for e in cfg.errors] == [f"{p}:{n}" for n in (3, 4, 5, 7)]
+    assert cfg.get("a", "z", int) == 2  # the lines after a fault are read
+
+
+# -- relative paths in the shipped example --------------------------------------------------
+
+
+def test_ground_detection_example_runs_from_another_directory(tmp_path, monkeypatch):
+    """examples/ground_detection.conf reads ../data/sample and writes ../out/demo relative
+    to its own folder, whatever the working directory."""
+    from bvs.framework import BVS
+    from bvs.sim import generate
+
+    root = tmp_path / "repo"
+    (root / "examples").mkdir(parents=True)
+    shipped = Path(__file__).resolve().parents[2] / "examples" / "ground_detection.conf"
+    (root / "examples" / "ground_detection.conf").write_text(
+        shipped.read_text(encoding="utf-8"), encoding="utf-8")
+    generate(root / "data" / "sample", videos=["sidewalk"], frames=2, scale=0.25,
+             progress=False)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    with BVS(config="../repo/examples/ground_detection.conf", log=False) as system:
+        assert system.module("calib").directory == str(root / "data" / "sample")
+        assert system.module("cap").imageFiles[0] == str(
+            root / "data" / "sample" / "img" / "{FOLDER}" / "frame_{FRAME}.png")
+        system.run(rounds=10)
+        assert system.info.modules["ground"].rounds > 0
+    video = root / "out" / "demo" / "ground_detection.avi"
+    assert video.is_file() and video.stat().st_size > 0
+    assert not (elsewhere / "out").exists()
