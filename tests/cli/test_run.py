@@ -252,3 +252,131 @@ def test_log_system_off_silences_the_run(capsys):
     assert "[2|control]" not in err  # the drain notice is a log line: gone
     assert main(["run", str(EXAMPLE), "--no-shell"]) == 0
     assert "[2|control] shutdown requested by counter" in capsys.readouterr().err
+
+
+# -- exit codes and the summary line (issue 9, section 1) -------------------------------------
+
+FAULTY = '''
+    import time
+    import bvs
+
+    class Faulty(bvs.Module):
+        """`what` = setup (raise in setup), fault (report a fault in round 1), slow (sleep
+        5 ms a round), exit (sys.exit in round 1)."""
+        what = bvs.Option(str, "", "what goes wrong")
+
+        def setup(self):
+            if self.what == "setup":
+                raise RuntimeError("cannot open the camera")
+
+        def execute(self):
+            if self.what == "fault" and self.info.round == 1:
+                self.fault("could not write frame 1")
+            if self.what == "slow":
+                time.sleep(0.005)
+            if self.what == "exit" and self.info.round == 1:
+                raise SystemExit(3)
+'''
+
+
+def _faulty_conf(tmp_path, body):
+    conf = write_conf(tmp_path, body)
+    (tmp_path / "mods" / "Faulty.py").write_text(textwrap.dedent(FAULTY))
+    return conf
+
+
+def _summary(err):
+    lines = [ln for ln in err.splitlines() if ln.startswith("bvs: ")]
+    assert lines, err
+    return lines[-1]
+
+
+def test_clean_stops_exit_0_with_their_summary(tmp_path, capsys):
+    conf = write_conf(tmp_path, "modules = s(Src), +r(Rec).in(s.out)\n[s]\nlimit = 4\n")
+    assert main(["run", str(conf), "--no-shell", "--rounds", "3"]) == 0
+    assert _summary(capsys.readouterr().err) == "bvs: 3 rounds run, stopped at the round limit"
+    # SHUTDOWN from a source at the end of its data: 4 values, the SHUTDOWN round, 2 drained
+    assert main(["run", str(conf), "--no-shell"]) == 0
+    assert _summary(capsys.readouterr().err) == "bvs: 7 rounds run, stopped by SHUTDOWN from s"
+
+
+@pytest.mark.parametrize("policy, summary", [
+    ("skip", "bvs: 4 rounds run, stopped at the round limit after 1 module exception (m: 1)"),
+    ("unload", "bvs: 4 rounds run, stopped at the round limit after 1 module exception (m: 1)"),
+    ("shutdown", "bvs: 3 rounds run, stopped by SHUTDOWN from m (onError) after 1 module "
+                 "exception (m: 1)"),
+])
+def test_a_module_exception_exits_1_whatever_its_policy(tmp_path, capsys, policy, summary):
+    conf = write_conf(tmp_path, f"modules = m(Status)\n[m]\nscript = OK, RAISE\n"
+                                f"onError = {policy}\n")
+    assert main(["run", str(conf), "--no-shell", "--rounds", "4"]) == 1
+    assert _summary(capsys.readouterr().err) == summary
+
+
+def test_sys_exit_in_execute_is_a_module_exception(tmp_path, capsys):
+    conf = _faulty_conf(tmp_path, "modules = x(Faulty)\n[x]\nwhat = exit\n")
+    assert main(["run", str(conf), "--no-shell", "--rounds", "3"]) == 1
+    err = capsys.readouterr().err
+    assert "SystemExit: 3" in err  # the module's traceback, logged
+    assert _summary(err) == ("bvs: 3 rounds run, stopped at the round limit after 1 module "
+                             "exception (x: 1)")
+
+
+def test_a_reported_fault_exits_1(tmp_path, capsys):
+    conf = _faulty_conf(tmp_path, "modules = rec(Faulty)\n[rec]\nwhat = fault\n")
+    assert main(["run", str(conf), "--no-shell", "--rounds", "3"]) == 1
+    err = capsys.readouterr().err
+    assert "[0|rec] fault: could not write frame 1" in err
+    assert _summary(err) == ("bvs: 3 rounds run, stopped at the round limit after 1 reported "
+                             "fault (rec: 1)")
+
+
+def test_max_execute_time_exceeded_exits_1(tmp_path, capsys):
+    # every execute() sleeps 5 ms, the limit is 1 ms: each round is over it
+    conf = _faulty_conf(tmp_path, "modules = x(Faulty)\n[x]\nwhat = slow\nmaxExecuteTime = 1\n")
+    assert main(["run", str(conf), "--no-shell", "--rounds", "2"]) == 1
+    err = capsys.readouterr().err
+    assert "over maxExecuteTime = 1 ms (onError=skip)" in err
+    assert _summary(err).endswith("after 2 execute() calls over maxExecuteTime (x: 2)")
+
+
+def test_setup_failure_is_one_line_and_exits_1(tmp_path):
+    conf = _faulty_conf(tmp_path, "modules = cam(Faulty)\n[cam]\nwhat = setup\n")
+    res = bvs_run("run", conf, "--no-shell")
+    assert res.returncode == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    assert ("bvs run: error: module 'cam' (Faulty): setup failed: RuntimeError: cannot open "
+            "the camera") in res.stderr.splitlines()
+    assert _summary(res.stderr) == "bvs: 0 rounds run, not started after 1 setup failure (cam)"
+    res = bvs_run("run", conf, "--no-shell", "--debug")
+    assert res.returncode == 1 and "Traceback" in res.stderr and "cannot open" in res.stderr
+
+
+def test_help_documents_the_exit_codes(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    out = capsys.readouterr().out
+    assert "exit status:" in out
+    for code in ("0 ", "1 ", "2 "):
+        assert any(ln.strip().startswith(code) for ln in out.splitlines()), out
+    assert "SIGTERM" in out and "setup()" in out and "Module.fault" in out
+
+
+def test_sigterm_summary_names_the_signal(tmp_path):
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
+    conf = tmp_path / "w.conf"
+    conf.write_text(f"[bvs]\nmodulePath = mods\nminRoundTime = 5\nmodules = w(Worker)\n"
+                    f"[w]\npath = {tmp_path / 'w.txt'}\n")
+    proc = subprocess.Popen([*bvs_command(), "run", str(conf), "--no-shell"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "worker running"
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert _summary(err).endswith("rounds run, stopped by SIGTERM")

@@ -12,6 +12,7 @@ import bvs
 from bvs import log as bvslog
 from bvs.barrier import BarrierAborted, DynamicBarrier
 from bvs.config import Config
+from bvs.control import TRANSITIONS, RunState
 from tests.support.framework import system
 
 CHAIN = ("modules = s(Src)\nmodules += {p1}t(Twice).inValue(s.out)\n"
@@ -275,3 +276,175 @@ def test_pools_added_and_removed_while_running(tmp_path):
         assert s.running and s.control.barrier.parties == 1
         s.pause()
     assert not any(t.name.startswith("bvs-pool-r") for t in threading.enumerate())
+
+
+# -- the run state (one RunState instead of flags) ------------------------------------------
+
+
+def _probe(s, mid, action=None):
+    """Record the control's state in every execute() of module ``mid``."""
+    h = s.modules[mid]
+    seen = []
+    inner = h.execute
+
+    def execute():
+        if action is not None:
+            action(s.info.round)
+        seen.append(s.control.state)
+        return inner()
+
+    h.execute = execute
+    return seen
+
+
+def test_state_of_a_stepped_run(tmp_path):
+    with system(tmp_path, "modules = s(Src)\n") as s:
+        assert s.control.state is RunState.IDLE
+        seen = _probe(s, "s")
+        assert s.step(2) == 2
+        assert seen == [RunState.RUNNING, RunState.RUNNING]
+        assert s.control.state is RunState.IDLE and s.control.ended_by == "round limit"
+
+
+def test_state_through_a_shutdown_drain(tmp_path):
+    with system(tmp_path, "modules = m(Status)\n[m]\nscript = OK, SHUTDOWN\n") as s:
+        seen = _probe(s, "m")
+        assert s.run() == 3
+        assert seen == [RunState.RUNNING, RunState.RUNNING, RunState.DRAINING]
+        assert s.control.state is RunState.STOPPED and s.stopped
+        assert s.control.ended_by == "SHUTDOWN" and s.control.shutdown_by == "m"
+        assert s.step(3) == 0 and s.control.state is RunState.STOPPED
+
+
+def test_a_drain_cut_by_the_round_budget_resumes(tmp_path):
+    with system(tmp_path, "modules = m(Status)\n[m]\nscript = OK, SHUTDOWN\n") as s:
+        seen = _probe(s, "m")
+        assert s.step(2) == 2  # SHUTDOWN in round 1; the budget ends the run first
+        assert s.control.state is RunState.IDLE and not s.stopped
+        assert s.step(5) == 1  # the one drain round left
+        assert seen == [RunState.RUNNING, RunState.RUNNING, RunState.DRAINING]
+        assert s.control.state is RunState.STOPPED
+
+
+def test_pause_is_pausing_until_the_round_ends(tmp_path):
+    with system(tmp_path, "modules = s(Src)\nmodules += +r(Rec).in(s.out)\n") as s:
+        seen = _probe(s, "s", lambda rnd: s.control.pause() if rnd == 2 else None)
+        s.run(block=False)
+        assert s.wait(10)
+        assert seen == [RunState.RUNNING, RunState.RUNNING, RunState.PAUSING]
+        assert s.control.state is RunState.IDLE and s.control.ended_by == "paused"
+        assert s.info.round == 3
+        assert s.step() == 1  # a paused system runs again
+
+
+def test_a_stop_request_stops_for_good(tmp_path):
+    with system(tmp_path, "modules = s(Src)\n") as s:
+        seen = _probe(s, "s", lambda rnd: s.request_stop("SIGTERM") if rnd == 1 else None)
+        assert s.run() == 2
+        assert seen == [RunState.RUNNING, RunState.PAUSING]
+        assert s.control.state is RunState.STOPPED and s.control.ended_by == "SIGTERM"
+        assert s.run() == 0
+
+
+def test_terminate_stops_and_illegal_transitions_are_refused(tmp_path):
+    s = system(tmp_path, "modules = s(Src), +r(Rec).in(s.out)\n")
+    control = s.control
+    with control._state_lock, pytest.raises(RuntimeError,
+                                             match="run state idle cannot become pausing"):
+        control._to(RunState.PAUSING)
+    s.quit()
+    assert control.state is RunState.STOPPED and control.stop_reason == "quit"
+    with control._state_lock, pytest.raises(RuntimeError, match="stopped cannot become"):
+        control._to(RunState.RUNNING)
+
+
+def test_transition_table():
+    assert set(TRANSITIONS) == set(RunState)
+    assert TRANSITIONS[RunState.STOPPED] == frozenset()  # terminal
+    assert all(RunState.STOPPED in TRANSITIONS[s] for s in RunState if s is not RunState.STOPPED)
+    assert set().union(*TRANSITIONS.values()) == set(RunState)  # every state is reachable
+    # a run (running, pausing, draining) can always end idle or stopped
+    for st in (RunState.RUNNING, RunState.PAUSING, RunState.DRAINING):
+        assert {RunState.IDLE, RunState.STOPPED} <= TRANSITIONS[st]
+
+
+def test_between_rounds_is_a_sequence_of_named_steps():
+    import inspect
+
+    from bvs.control import Control
+
+    src = inspect.getsource(Control._between_rounds)
+    steps = ["_commit_cross_pool_outputs", "_close_round", "_unload_finished", "_apply_commands",
+             "_drop_finished_threads", "_decide_next_round", "_release_next_round"]
+    positions = [src.index(f"self.{name}(") for name in steps]
+    assert positions == sorted(positions)
+    assert len(src.splitlines()) < 30
+
+
+# -- maxExecuteTime ---------------------------------------------------------------------------
+
+SLEEPER = '''
+import time
+import bvs
+
+class Sleeper(bvs.Module):
+    ms = bvs.Option(float, 5.0, "sleep per execute()")
+
+    def execute(self):
+        time.sleep(self.ms / 1000.0)
+'''
+
+
+def _sleepers(tmp_path, body, **kw):
+    (tmp_path / "mods").mkdir(exist_ok=True)
+    (tmp_path / "mods" / "Sleeper.py").write_text(SLEEPER)
+    return system(tmp_path, body, **kw)
+
+
+def test_max_execute_time_warns_and_counts(tmp_path, caplog):
+    # a sleep of 5 ms is always over a limit of 1 ms: no timing assumption
+    body = "modules = a(Sleeper), b(Sleeper)\n[a]\nmaxExecuteTime = 1\n"
+    with caplog.at_level(logging.WARNING), _sleepers(tmp_path, body) as s:
+        assert s.module("a").maxExecuteTime == 1.0 and s.module("b").maxExecuteTime == 0.0
+        s.step(3)
+        assert s.info.modules["a"].overtime == 3 and s.info.modules["b"].overtime == 0
+        assert "a" in s.modules  # onError = skip
+        out = s.outcome()
+        assert out.overtime == {"a": 3} and not out.ok
+    msgs = [r.getMessage() for r in caplog.records if r.name == "bvs.a"]
+    assert any("over maxExecuteTime = 1 ms (onError=skip)" in m for m in msgs)
+    assert not any("unknown option" in r.getMessage() for r in caplog.records)
+
+
+def test_max_execute_time_default_in_bvs_and_on_error(tmp_path):
+    body = ("maxExecuteTime = 1\nmodules = a(Sleeper), b(Sleeper), c(Sleeper)\n"
+            "[b]\nmaxExecuteTime = 0\n[c]\nonError = unload\n")
+    with _sleepers(tmp_path, body) as s:
+        assert [s.module(m).maxExecuteTime for m in "abc"] == [1.0, 0.0, 1.0]
+        s.step(2)
+        assert "c" not in s.modules and s.outcome().overtime == {"a": 2, "c": 1}
+        s.set_option("a.maxExecuteTime=0")  # changed at runtime: no longer counted
+        s.step(2)
+        assert s.outcome().overtime == {"a": 2, "c": 1}
+
+
+def test_max_execute_time_shutdown_policy_and_range(tmp_path):
+    with _sleepers(tmp_path, "modules = a(Sleeper)\n[a]\nmaxExecuteTime = 1\n"
+                             "onError = shutdown\n") as s:
+        assert s.run() == 2
+        out = s.outcome()
+        assert s.stopped and out.shutdown_by == "a" and out.shutdown_by_error
+    with pytest.raises(bvs.ConfigError, match="maxExecuteTime.*out of range"):
+        _sleepers(tmp_path, "modules = a(Sleeper)\n[a]\nmaxExecuteTime = -5\n")
+
+
+def test_in_execute_names_the_module_and_its_time(tmp_path):
+    with _sleepers(tmp_path, "modules = s(Src), +z(Sleeper)\n[z]\nms = 400\n") as s:
+        s.run(block=False)
+        deadline = time.time() + 10
+        while not s.in_execute(0.1) and time.time() < deadline:
+            time.sleep(0.01)
+        ((mid, seconds),) = s.in_execute(0.1)
+        assert mid == "z" and seconds >= 0.1
+        s.pause()
+        assert s.in_execute() == []
