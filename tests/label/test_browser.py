@@ -19,6 +19,8 @@ from bvs.label import label_mask, serve
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+#: Stands in for DNS rebinding: a foreign name that resolves to 127.0.0.1.
+REBIND = "rebind.test"
 H, W = 60, 80
 
 
@@ -38,7 +40,8 @@ def browser():
     except ImportError:
         _need(False, "python package playwright not installed")
     with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
+                               args=ARGS + [f"--host-resolver-rules=MAP {REBIND} 127.0.0.1"])
         yield b
         b.close()
 
@@ -186,6 +189,171 @@ def test_full_size_frame_scaled_down(browser, tmp_path):
         mask = cv2.imread(str(mpath), cv2.IMREAD_UNCHANGED)
         np.testing.assert_array_equal(mask, label_mask((h, w), doc["polygons"]))
         assert mask[760, 500] == 255 and not mask[:200].any()   # island dropped
+    finally:
+        page.close()
+        srv.shutdown()
+
+
+def _clicker(page):
+    box = page.locator("#canvas").bounding_box()
+
+    def polygon(points):
+        for x, y in points:
+            page.mouse.click(box["x"] + (x + 0.5) * box["width"] / W,
+                             box["y"] + (y + 0.5) * box["height"] / H)
+        page.keyboard.press("Enter")
+    return polygon
+
+
+def test_concurrent_edit_shows_reload_hint(browser, tmp_path):
+    """Two tabs edit the same frame: the second save gets 409 and the page says to reload."""
+    srv = serve(make_dataset(tmp_path), port=0)
+    pages = [browser.new_page(viewport={"width": 1100, "height": 700}) for _ in range(2)]
+    mpath = tmp_path / "meta/section/alpha/frame_00030.png"
+    try:
+        for p in pages:
+            p.goto(srv.url)
+            p.wait_for_selector("#app[data-state=ready]", timeout=10000)
+        first, second = pages
+        _clicker(first)(INCLUDE)
+        first.keyboard.press("s")
+        first.wait_for_selector("#app[data-state=saved]", timeout=10000)
+        saved = mpath.read_bytes(), mpath.with_suffix(".json").read_bytes()
+        _clicker(second)(ISLAND)
+        second.keyboard.press("s")
+        second.wait_for_selector("#app[data-state=error][data-conflict=stale]", timeout=10000)
+        hint = second.locator("#status").inner_text()
+        assert "not saved" in hint and "press r to reload" in hint
+        assert (mpath.read_bytes(), mpath.with_suffix(".json").read_bytes()) == saved
+        second.keyboard.press("r")                       # reload: the first tab's label
+        second.wait_for_selector("#app[data-state=ready]", timeout=10000)
+        app = second.locator("#app")
+        assert app.get_attribute("data-polygons") == "1" and \
+            app.get_attribute("data-conflict") is None
+        _clicker(second)(NOTCH)
+        second.keyboard.press("s")
+        second.wait_for_selector("#app[data-state=saved]", timeout=10000)
+        doc = json.loads(mpath.with_suffix(".json").read_text())
+        assert [p["mode"] for p in doc["polygons"]] == ["include", "include"]
+        first.keyboard.press("s")                        # now the first tab is stale
+        first.wait_for_selector("#app[data-conflict=stale]", timeout=10000)
+    finally:
+        for p in pages:
+            p.close()
+        srv.shutdown()
+
+
+def test_page_without_token_shows_how_to_open_it(browser, tmp_path):
+    srv = serve(make_dataset(tmp_path), port=0)
+    page = browser.new_page()
+    try:
+        page.goto(srv.base_url + "/")
+        page.wait_for_selector("#app[data-state=error]", timeout=10000)
+        assert "token" in page.locator("#status").inner_text()
+    finally:
+        page.close()
+        srv.shutdown()
+
+
+ATTACK = """<!doctype html><html><body>
+<iframe name="sink" id="sink"></iframe>
+<form id="f" method="POST" action="TARGET/api/save?video=alpha&frame=30" enctype="text/plain"
+  target="sink"><input name='{"polygons": [], "overwrite": true, "x": "' value='"}'></form>
+<script>
+const T = "TARGET", save = T + "/api/save?video=alpha&frame=30";
+const body = JSON.stringify({polygons: [], overwrite: true});
+const tries = {
+  nocors_text: () => fetch(save, {method: "POST", mode: "no-cors", body,
+                                 headers: {"Content-Type": "text/plain"}}),
+  nocors_form: () => fetch(save, {method: "POST", mode: "no-cors",
+                                 body: new URLSearchParams({a: body})}),
+  cors_json: () => fetch(save, {method: "POST", body,
+                               headers: {"Content-Type": "application/json"}}),
+  cors_json_token: () => fetch(save, {method: "POST", body, headers: {
+      "Content-Type": "application/json", "Authorization": "Bearer REALTOKEN"}}),
+  read_frames: () => fetch(T + "/api/frames").then((r) => r.text()),
+  read_frames_token: () => fetch(T + "/api/frames",
+                                 {headers: {"Authorization": "Bearer REALTOKEN"}})
+      .then((r) => r.text()),
+};
+(async () => {
+  const out = {};
+  for (const [k, fn] of Object.entries(tries)) {
+    try { const r = await fn(); out[k] = typeof r === "string" ? "READ:" + r : "opaque:" + r.type; }
+    catch (e) { out[k] = "blocked"; }
+  }
+  await new Promise((res) => {
+    document.getElementById("sink").onload = res;
+    setTimeout(res, 3000);
+    document.getElementById("f").submit();
+  });
+  window.results = out;
+})();
+</script></body></html>"""
+
+
+def test_other_origin_cannot_change_a_label(browser, tmp_path):
+    """A page from another local origin (another loopback port) tries every simple way to wipe
+    a label (no-cors text/plain and form fetches, an HTML form POST, CORS JSON, even with the
+    real token) and to read the frames: nothing changes, nothing is read."""
+    import threading
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    srv = serve(make_dataset(tmp_path), port=0)
+    polys = [{"mode": "include", "points": INCLUDE}]
+    mpath = tmp_path / "meta/section/alpha/frame_00030.png"
+    from bvs.label import dataset as ds
+    from bvs.label.dataset import Frame
+    ds.write_label(tmp_path, Frame("alpha", 30), label_mask((H, W), polys), polys)
+    before = mpath.read_bytes(), mpath.with_suffix(".json").read_bytes()
+    html = ATTACK.replace("TARGET", srv.base_url).replace("REALTOKEN", srv.token).encode()
+
+    class Evil(BaseHTTPRequestHandler):
+        def do_GET(self):
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html")
+            self.send_header("Content-Length", str(len(html)))
+            self.end_headers()
+            self.wfile.write(html)
+
+        def log_message(self, *a):
+            pass
+
+    evil = ThreadingHTTPServer(("127.0.0.1", 0), Evil)
+    threading.Thread(target=evil.serve_forever, daemon=True).start()
+    page = browser.new_page()
+    try:
+        page.goto(f"http://127.0.0.1:{evil.server_address[1]}/")
+        page.wait_for_function("window.results !== undefined", timeout=20000)
+        results = page.evaluate("window.results")
+        assert not any(v.startswith("READ:") for v in results.values()), results
+        assert (mpath.read_bytes(), mpath.with_suffix(".json").read_bytes()) == before
+        # the label is still there, and the tool itself still works with its token
+        page.goto(srv.url + "&video=alpha&frame=30")
+        page.wait_for_selector("#app[data-state=ready]", timeout=10000)
+        assert page.locator("#app").get_attribute("data-polygons") == "1"
+    finally:
+        page.close()
+        evil.shutdown()
+        evil.server_close()
+        srv.shutdown()
+
+
+def test_dns_rebinding_name_refused(browser, tmp_path):
+    """A name that resolves to 127.0.0.1 (as after DNS rebinding) gets no data, not even
+    with the token: the Host check refuses it."""
+    srv = serve(make_dataset(tmp_path), port=0)
+    page = browser.new_page()
+    try:
+        r = page.goto(f"http://{REBIND}:{srv.port}/#token={srv.token}")
+        assert r.status == 400 and "Host" in r.text()
+        got = page.evaluate("""async (h) => {
+            const r = await fetch("/api/frames", {headers: {Authorization: h}});
+            return [r.status, await r.text()]; }""", srv.headers()["Authorization"])
+        assert got[0] == 400 and "frames" not in got[1]
+        r = page.goto(srv.url)                            # the real address works
+        assert r.status == 200
+        page.wait_for_selector("#app[data-state=ready]", timeout=10000)
     finally:
         page.close()
         srv.shutdown()
