@@ -174,3 +174,41 @@ def test_random_spec_text_only_raises_config_error(text):
         parse_module_spec(text)
     except ConfigError as exc:
         assert "bad module spec" in str(exc)
+
+
+# -- locations: every spec names its own line ------------------------------------------------
+
+
+def test_duplicate_id_names_the_line_of_the_first_declaration(tmp_path):
+    p = tmp_path / "d.conf"
+    p.write_text("[bvs]\nmodules = a(X)\nmodules += b\n\nmodules += [p]a(Y)\nmodules += c\n")
+    with pytest.raises(ConfigError) as exc:
+        specs_from_config(Config.from_file(p))
+    assert str(exc.value) == f"{p}:5: duplicate module id 'a' (first declared at {p}:2)"
+
+
+def test_each_spec_knows_its_file_and_line(tmp_path):
+    (tmp_path / "more.conf").write_text("[bvs]\nmodules += c.in(b.out)\n")
+    p = tmp_path / "w.conf"
+    p.write_text("[bvs]\nmodules = a, b\nsource more.conf\n[bvs]\nmodules += d\n")
+    specs = specs_from_config(Config.from_file(p))
+    assert [(s.id, s.where) for s in specs] == [
+        ("a", f"{p}:2"), ("b", f"{p}:2"), ("c", f"{tmp_path / 'more.conf'}:2"), ("d", f"{p}:5")]
+    assert parse_module_spec("x", "f:9").where == "f:9"
+
+
+def test_malformed_spec_names_its_own_line_not_the_last(tmp_path):
+    p = tmp_path / "m.conf"
+    p.write_text("[bvs]\nmodules = b(\nmodules += c\nmodules += d\n")
+    with pytest.raises(ConfigError, match=r"m\.conf:2: bad module spec 'b\('"):
+        specs_from_config(Config.from_file(p))
+
+
+def test_spec_errors_can_be_collected():
+    cfg = Config.from_string("[bvs]\nmodules = a\nmodules += b(\nmodules += a\nmodules += c\n",
+                             name="f")
+    errors: list[ConfigError] = []
+    specs = specs_from_config(cfg, errors)
+    assert [s.id for s in specs] == ["a", "c"]
+    assert [str(e).split(": ")[0] for e in errors] == ["f:3", "f:4"]
+    assert "first declared at f:2" in str(errors[1])

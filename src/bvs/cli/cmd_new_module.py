@@ -2,28 +2,41 @@
 
 from __future__ import annotations
 
+import importlib
 import keyword
 import os
+import pkgutil
 from importlib import resources
 from string import Template
 
 from ..errors import BVSError
+from ..loader import BUILTIN_PACKAGE
 
 
 def register(sub) -> None:
     p = sub.add_parser("new-module", help="create a module skeleton with a test and a config")
     p.add_argument("name", help="library and class name, e.g. EdgeDetector")
     p.add_argument("--dir", default=".", help="target directory (default: current)")
+    p.add_argument("--force", action="store_true",
+                   help="allow a name of a built-in module library (the built-in one is what "
+                        "configs load, so the new module would be shadowed)")
     p.set_defaults(func=run)
 
 
-def create(name: str, directory: str = ".") -> list[str]:
+def builtin_libraries() -> list[str]:
+    """The names of the built-in module libraries (``bvs/modules/<Name>.py``)."""
+    pkg = importlib.import_module(BUILTIN_PACKAGE)
+    return sorted(i.name for i in pkgutil.iter_modules(pkg.__path__) if not i.name.startswith("_"))
+
+
+def create(name: str, directory: str = ".", force: bool = False) -> list[str]:
     """Write ``NAME.py``, ``test_NAME.py`` and ``NAME.conf`` into ``directory``.
 
     Raises
     ------
     BVSError
-        For an invalid name or when a target file exists (nothing is written).
+        For an invalid name, a name of a built-in library (unless ``force``), or when a
+        target file exists (nothing is written).
     """
     if not name.isidentifier() or keyword.iskeyword(name) or name.startswith("_"):
         raise BVSError(f"invalid module name {name!r}: use a Python identifier such as "
@@ -31,6 +44,11 @@ def create(name: str, directory: str = ".") -> list[str]:
     if not name[0].isupper():
         raise BVSError(f"invalid module name {name!r}: module libraries start with a capital "
                        f"letter (e.g. {name[:1].upper() + name[1:]!r})")
+    same = [b for b in builtin_libraries() if b.lower() == name.lower()]
+    if same and not force:
+        raise BVSError(f"module name {name!r} is the built-in module library {same[0]!r}: "
+                       "configs would load the built-in one, never this module; pick another "
+                       "name (or pass --force)")
     files = {f"{name}.py": "module.py.tmpl", f"test_{name}.py": "test_module.py.tmpl",
              f"{name}.conf": "module.conf.tmpl"}
     targets = {os.path.join(directory, f): t for f, t in files.items()}
@@ -48,7 +66,7 @@ def create(name: str, directory: str = ".") -> list[str]:
 
 
 def run(args) -> int:
-    for path in create(args.name, args.dir):
+    for path in create(args.name, args.dir, args.force):
         print(f"wrote {path}")
     print(f"try it: cd {args.dir} && bvs run {args.name}.conf")
     return 0
