@@ -20,10 +20,13 @@ The geometry (camera frame: x right, y down, z forward):
 5. **Corridors.** For each heading ``θ`` in ``[-45°, 45°]`` (step ``HEADING_STEP_DEG``,
    positive = right) the corridor of ``corridor_width`` along ``θ`` is cut into distance
    bins growing by ``BIN_RATIO``. Its *reach* ends at the first bin with
-   ``MIN_POINTS`` obstacle points (at the nearest such point), or where the accessible
+   ``MIN_POINTS`` obstacle points (at the nearest such point, moved nearer by the depth
+   error of ``DISPARITY_MARGIN_PX`` = 0.25 px of disparity, ``Z²/(f·B)·0.25``: a safety
+   margin of about 1 cm at 1.5 m for f = 400 px, B = 0.12 m), or where the accessible
    ground ends: the first seen bin that holds more other ground than walkable ground, or
    ``GAP_BINS`` bins in a row with nothing seen. The part before the first seen bin
-   (hidden below the image) counts as free. A corridor with no walkable bin reaches 0;
+   (hidden below the image) counts as free. A corridor with no walkable bin reaches 0
+   (unless an obstacle is the first thing seen in it);
    every reach is capped at ``max_range``.
 6. ``free_distance_m`` is the reach at ``θ = 0``; ``heading_deg`` is the ``θ`` of the
    furthest reach, ties (within ``TIE_TOLERANCE``) broken toward straight ahead (and,
@@ -39,7 +42,8 @@ Temporal smoothing (``previous``; time constants at the nominal ``FRAME_RATE`` o
 * ``blocked`` has hysteresis: once blocked, the advice stays blocked until the free
   distance exceeds ``stop_distance + STOP_HYSTERESIS_M`` (0.5 m);
 * the heading target switches to a new corridor only when that one reaches further than
-  the current target's corridor by ``SWITCH_MARGIN`` (10 %, at least 0.5 m); the reported
+  the current target's corridor by ``SWITCH_MARGIN`` (10 %, at least 0.5 m), or is nearer
+  to straight ahead and reaches as far (a tie); the reported
   heading follows the target with the time constant ``TAU_HEADING_S`` = 0.3 s;
 * obstacles are not smoothed (they are what the sensors see now).
 """
@@ -66,6 +70,7 @@ BIN_START_M = 0.25            # first distance bin [0, 0.25 m)
 BIN_RATIO = 1.05              # each distance bin 5 % longer than the one before
 GAP_BINS = 2                  # bins in a row with nothing seen end the ground
 MIN_POINTS = 3                # sampled points a bin needs to count (noise rejection)
+DISPARITY_MARGIN_PX = 0.25    # obstacles are put this much disparity nearer (matcher error)
 OBSTACLE_MIN_HEIGHT = 0.10    # m above the ground: kerbs and boxes are obstacles
 OBSTACLE_MAX_HEIGHT = 2.0     # m: up to head height (a sign at 1.9 m is one)
 OBSTACLE_BIN_DEG = 2.0
@@ -176,7 +181,7 @@ def _plane_sums(disp, mask, stride, off, cx, cy, a, b, c, max_res):
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def _accumulate(disp, mask, stride, off, f, B, cx, cy, g, h, fwd, right, theta, half_width,
-                max_range, lut, nbins, hmin, hmax, ang_step, nang):
+                max_range, lut, nbins, hmin, hmax, ang_step, nang, disp_margin):
     K = theta.shape[0]
     counts = np.zeros((K, nbins, 3), np.int32)        # walkable, obstacle, other ground
     minobs = np.full((K, nbins), np.inf)
@@ -211,6 +216,8 @@ def _accumulate(disp, mask, stride, off, f, B, cx, cy, g, h, fwd, right, theta, 
             if zf <= 0.0:
                 continue
             rho = math.sqrt(xl * xl + zf * zf)
+            # obstacles are placed disp_margin px of disparity nearer (dZ = Z²/(f·B)·dd)
+            margin = Z * Z / (f * B) * disp_margin
             if rho >= max_range * 1.5:
                 continue
             phi = math.atan2(xl, zf)
@@ -219,8 +226,8 @@ def _accumulate(disp, mask, stride, off, f, B, cx, cy, g, h, fwd, right, theta, 
                 if 0 <= a < nang:
                     bi = lut[min(int(rho * lut_scale), lut.shape[0] - 1)]
                     pcount[a, bi] += 1
-                    if rho < pmin[a, bi]:
-                        pmin[a, bi] = rho
+                    if rho - margin < pmin[a, bi]:
+                        pmin[a, bi] = rho - margin
             # corridors containing the point: |rho·sin(phi - theta)| <= half_width
             if rho <= half_width:
                 klo, khi = 0, K - 1
@@ -237,8 +244,8 @@ def _accumulate(disp, mask, stride, off, f, B, cx, cy, g, h, fwd, right, theta, 
                     continue
                 bi = lut[min(int(s * lut_scale), lut.shape[0] - 1)]
                 counts[k, bi, cls] += 1
-                if cls == 1 and s < minobs[k, bi]:
-                    minobs[k, bi] = s
+                if cls == 1 and s - margin < minobs[k, bi]:
+                    minobs[k, bi] = s - margin
     return counts, minobs, pcount, pmin
 
 
@@ -258,6 +265,8 @@ def _reach(counts, minobs, lower, max_range, min_points, gap_bins):
             other = counts[k, b, 2]
             if obs >= min_points:
                 end = min(minobs[k, b], max_range)
+                if not seen:            # the ground before it is hidden below the image
+                    walked = True
                 break
             total = walk + other
             if total == 0:
@@ -471,7 +480,7 @@ def advise(disparity: np.ndarray, accessible: np.ndarray, camera: Camera, *,
         disparity, mask, stride, off, camera.focal_px, camera.baseline_m, camera.cx, camera.cy,
         g, plane.height_m, fwd, right, np.radians(headings), corridor_width / 2, max_range, lut,
         len(lower), OBSTACLE_MIN_HEIGHT, OBSTACLE_MAX_HEIGHT, math.radians(OBSTACLE_BIN_DEG),
-        nang)
+        nang, DISPARITY_MARGIN_PX)
     reach = _reach(counts, minobs, lower, max_range, MIN_POINTS, GAP_BINS)
     k0 = n
     raw_free = float(reach[k0])
@@ -483,9 +492,13 @@ def advise(disparity: np.ndarray, accessible: np.ndarray, camera: Camera, *,
             free = previous.free_distance_m + _alpha(TAU_RISE_S) * (
                 free - previous.free_distance_m)
         k_prev = int(np.argmin(np.abs(headings - previous.target_heading_deg)))
+        k_raw = int(np.argmin(np.abs(headings - raw_heading)))
         margin = max(0.5, SWITCH_MARGIN * reach[k_prev])
-        target = raw_heading if reach.max() > reach[k_prev] + margin else \
-            float(headings[k_prev])
+        tol = max(TIE_MIN_M, TIE_TOLERANCE * reach[k_prev])
+        better = reach[k_raw] > reach[k_prev] + margin
+        straighter = abs(raw_heading) < abs(headings[k_prev]) and \
+            reach[k_raw] >= reach[k_prev] - tol
+        target = raw_heading if better or straighter else float(headings[k_prev])
         heading = previous.heading_deg + _alpha(TAU_HEADING_S) * (
             target - previous.heading_deg)
     threshold = stop_distance + (STOP_HYSTERESIS_M if previous is not None and

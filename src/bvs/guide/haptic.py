@@ -122,7 +122,8 @@ class HapticFrame:
     def from_advice(cls, advice: Advice, seq: int, t: float, layout: str = "belt", n: int = 8,
                     alert_distance: float = 3.0) -> HapticFrame:
         i = intensities(advice, layout, n, alert_distance)
-        return cls(int(seq), float(t), layout, tuple(int(v) for v in i), bool(advice.blocked))
+        return cls(int(seq), round(float(t), 3), layout, tuple(int(v) for v in i),
+                   bool(advice.blocked))
 
 
 def encode_frame(frame: HapticFrame) -> bytes:
