@@ -34,7 +34,7 @@ CLASS_LEGEND = (
 )
 
 _SOURCE_NAMES = {"gt": "ground truth", "precomputed": "precomputed (meta/disparities)",
-                 "sgbm": "OpenCV SGBM"}
+                 "elas": "ELAS", "sgbm": "OpenCV SGBM"}
 
 
 def figure_title(config: dict) -> str:
@@ -48,11 +48,10 @@ def figure_title(config: dict) -> str:
     'flowerbox: disparity ELAS (thesis preset), 12 frames'
     """
     stereo = str(config.get("stereo", "?"))
-    if stereo == "elas":
-        preset = config.get("elas_preset")
-        source = f"ELAS ({preset} preset)" if preset else "ELAS"
-    else:
-        source = _SOURCE_NAMES.get(stereo, stereo)
+    source = _SOURCE_NAMES.get(stereo, stereo)
+    preset = config.get("elas_preset")   # the matcher's preset (the key predates others)
+    if preset and stereo not in ("gt", "precomputed"):
+        source += f" ({preset} preset)"
     if config.get("stereo_params"):
         source += " " + ", ".join(f"{k}={v}" for k, v in config["stereo_params"].items())
     name = Path(str(config.get("dataset", ""))).name or str(config.get("dataset", "?"))
