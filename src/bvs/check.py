@@ -99,6 +99,7 @@ def system_section_problems(cfg: Config) -> list[Problem]:
 def unused_section_problems(cfg: Config, specs: Iterable[ModuleSpec]) -> list[Problem]:
     """A warning for every config section that neither a module nor the framework reads
     (a ``--set`` on an unknown section included)."""
+    specs = list(specs)
     read = dict.fromkeys(s.config.lower() for s in specs)
     known = [*read, *FRAMEWORK_SECTIONS]
     out: list[Problem] = []
@@ -109,6 +110,15 @@ def unused_section_problems(cfg: Config, specs: Iterable[ModuleSpec]) -> list[Pr
         out.append(_warning(
             f"{first.where}: section {section!r} is not used by any module; modules read: "
             f"{', '.join(read) or 'none'}{did_you_mean(section, read)}"))
+    # [logger] keys name loggers: a module id, "bvs", or a framework logger (bvs.NAME).
+    ids = [s.id for s in specs]
+    framework = [n[4:] for n in logging.root.manager.loggerDict if n.startswith("bvs.")]
+    names = {n.lower() for n in [*ids, "bvs", *framework]}
+    for key, entry in cfg.section("logger").items():
+        if key not in names:
+            out.append(_warning(
+                f"{entry.where}: [logger] {key!r} names no module and no bvs logger; module "
+                f"ids: {', '.join(ids) or 'none'}{did_you_mean(key, ids)}"))
     return out
 
 

@@ -185,8 +185,10 @@ class Module:
         for key, value in given.items():
             opt = opts.get(key.lower()) or attrs.get(key) or FRAMEWORK_OPTIONS.get(key.lower())
             if opt is None:
+                names = [o.name for o in opts.values()]
                 raise ConfigError(f"module {self.id!r} ({type(self).__name__}) has no option "
-                                  f"{key!r}; options: {', '.join(o.name for o in opts.values())}")
+                                  f"{key!r}; options: {', '.join(names)}"
+                                  f"{did_you_mean(key, names)}")
             self.__dict__[opt.attr] = opt.convert(value, f"module {self.id!r}: option {key}")
         section = self._section()
         for opt in opts.values():

@@ -218,3 +218,12 @@ def test_bad_bvs_value_stops_the_system_before_loading(tmp_path):
     with pytest.raises(ConfigError, match=r"sys\.conf:4: option bvs\.logStatistics: 'maybe' is "
                                           "not a boolean; accepted words: true:"):
         system(tmp_path, "logStatistics = maybe\nmodules = src(Src)\n")
+
+
+def test_logger_keys_naming_nothing_are_warned(tmp_path, caplog):
+    body = "modules = src(Src)\n[logger]\nsrc = 1\ncontrol = 3\nbvs = 2\nscr = 3\n"
+    with caplog.at_level(logging.WARNING), system(tmp_path, body):
+        pass
+    found = [m for m in messages(caplog) if "[logger]" in m]
+    assert found == [f"{tmp_path / 'sys.conf'}:9: [logger] 'scr' names no module and no bvs "
+                     "logger; module ids: src; did you mean 'src'?"]

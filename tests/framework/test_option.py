@@ -155,3 +155,12 @@ def test_set_and_keyword_paths_resolve_against_the_working_directory(tmp_path, m
     assert m.files == [str(work / "x.png"), str(work / "y.png")]
     assert Paths("p", folder="kw").folder == "kw"  # programmatic: left to the caller
     assert Paths("p", config=Config.from_string("[p]\nfolder =\n")).folder == ""  # unset stays
+
+
+def test_unknown_keyword_option_suggests():
+    with pytest.raises(ConfigError, match=r"module 'r' \(Ranged\) has no option 'cout'; options: "
+                                          r".*; did you mean 'count'\?"):
+        Ranged("r", cout=3)
+    m = Ranged("r")
+    with pytest.raises(ConfigError, match=r"has no option 'ratoi'.*did you mean 'ratio'\?"):
+        m.set_option("ratoi", "0.1")
