@@ -129,6 +129,7 @@ def test_corrupted_polygons_json_is_not_healed_into_garbage(tmp_path):
     doc.write_text(json.dumps(d))
     with pytest.raises(store.BVSError, match="cannot restore"):
         ds.heal_label(tmp_path, F)
+    assert ds.heal_labels(tmp_path) == []          # logged; the other frames still heal
 
 
 def test_permissions_are_kept(tmp_path):

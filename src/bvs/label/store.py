@@ -37,6 +37,7 @@ import contextlib
 import errno
 import hashlib
 import json
+import logging
 import os
 import stat
 import tempfile
@@ -54,6 +55,8 @@ try:
     import fcntl
 except ImportError:                                # not POSIX: threads still serialise
     fcntl = None  # type: ignore[assignment]
+
+log = logging.getLogger("bvs.label")
 
 #: Version of a frame that has no label files.
 NO_LABEL = "0"
@@ -240,7 +243,7 @@ def clean_temporaries(folder: Path, older_than: float = STALE_AFTER_S) -> int:
 def heal_folder(folder: Path) -> list[Path]:
     """Under the folder lock: drop stale temporaries and heal every out-of-step pair.
 
-    Returns the masks that were restored.
+    Returns the masks that were restored; a pair that cannot be restored is logged.
     """
     if not folder.is_dir():
         return []
@@ -249,8 +252,11 @@ def heal_folder(folder: Path) -> list[Path]:
         clean_temporaries(folder)
         for doc in sorted(folder.glob("frame_*.json")):
             png = doc.with_suffix(".png")
-            if heal(png, doc):
-                fixed.append(png)
+            try:
+                if heal(png, doc):
+                    fixed.append(png)
+            except BVSError as exc:                 # one bad file must not stop the rest
+                log.warning("%s", exc)
         if fixed:
             _fsync_dir(fd)
     return fixed

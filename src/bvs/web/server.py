@@ -170,7 +170,7 @@ class WebServer:
         self.name = name
         config = uvicorn.Config(
             self.app, http=_guarded_protocol(header_timeout), lifespan="off",
-            log_level="warning", access_log=False, server_header=False,
+            log_config=None, log_level="warning", access_log=False, server_header=False,
             timeout_keep_alive=max(1, round(keep_alive)), timeout_graceful_shutdown=2,
             limit_concurrency=64, h11_max_incomplete_event_size=HEADER_LIMIT)
         self._server = uvicorn.Server(config)
