@@ -10,16 +10,8 @@ import pytest
 
 from bvs.cli.main import main
 from bvs.dataset import DatasetError, check, layout, png_size, require
-
-
-def _img(h=48, w=64, seed=0):
-    return (np.random.default_rng(seed).random((h, w)) * 255).astype(np.uint8)
-
-
-def _label(h=48, w=64):
-    lab = np.zeros((h, w), bool)
-    lab[h // 2:, 10:50] = True
-    return lab
+from tests.support.dataset import image as _img
+from tests.support.dataset import label as _label
 
 
 def _good(root):

@@ -2,23 +2,12 @@
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
 
 from bvs.cli.main import main
 from bvs.dataset import Dataset, DatasetError, import_videos, layout
-
-
-def _video(path, frames, shift=0):
-    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 15, (64, 48))
-    assert w.isOpened()
-    for i in range(frames):
-        img = np.zeros((48, 64, 3), np.uint8)
-        img[:, (i * 4 + shift) % 64] = 255
-        w.write(img)
-    w.release()
-    return path
+from tests.support.dataset import write_video as _video
 
 
 @pytest.fixture

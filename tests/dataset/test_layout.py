@@ -8,16 +8,9 @@ import pytest
 
 from bvs.cli.main import main
 from bvs.dataset import Dataset, DatasetError, check, import_videos, layout, png_size, require
-
-
-def _img(h=48, w=64, seed=0):
-    return (np.random.default_rng(seed).random((h, w)) * 255).astype(np.uint8)
-
-
-def _label(h=48, w=64):
-    lab = np.zeros((h, w), bool)
-    lab[h // 2:, 10:50] = True
-    return lab
+from tests.support.dataset import image as _img
+from tests.support.dataset import label as _label
+from tests.support.dataset import write_video as _video
 
 
 def test_paths_follow_the_thesis_layout(tmp_path):
@@ -132,16 +125,6 @@ def test_cli_check(tmp_path, capsys):
     assert main(["dataset", "check", str(root)]) == 1
     assert "missing right image" in capsys.readouterr().out
     assert main(["dataset", "check", str(tmp_path / "none")]) == 1
-
-
-def _video(path, frames, shift):
-    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 15, (64, 48))
-    assert w.isOpened()
-    for i in range(frames):
-        img = np.zeros((48, 64, 3), np.uint8)
-        img[:, (i * 4 + shift) % 64] = 255
-        w.write(img)
-    w.release()
 
 
 def test_import_videos(tmp_path, capsys):
