@@ -92,18 +92,25 @@ def check(root: layout.PathLike, stereo: str | None = None,
     """Check a dataset folder.
 
     Reports per video the frame, label, disparity and ground-truth counts, and as
-    problems: missing folders, videos without labels, a label without its left image,
-    a missing right image (not with ``stereo`` "gt" or "precomputed"), a label (or
-    ground-truth disparity) whose size differs from its image, a non-binary label, a
-    ground-truth disparity that is not uint16, and,
+    problems: missing folders, a ``videos.txt`` that is not UTF-8 or names something
+    other than a plain folder, videos without labels, a label without its left image,
+    a missing right image (not with ``stereo`` "gt" or "precomputed"), an image whose
+    header cannot be read, left and right images of different sizes (both named), a
+    label, ground-truth or precomputed disparity whose size differs from its image, a
+    non-binary label, a ground-truth disparity that is not uint16, and,
     with ``stereo``, what that ``bvs eval --stereo`` source lacks.
+
+    The images, labels and disparities of the labelled frames (what ``bvs eval`` reads)
+    are decoded in full, so truncated or damaged files are found; the other frames'
+    images are checked by their PNG header only.
 
     Parameters
     ----------
     root : path
         Dataset folder.
-    stereo : {"elas", "sgbm", "precomputed", "gt"}, optional
-        Also require what this disparity source needs for every labelled frame.
+    stereo : str, optional
+        A ``bvs eval --stereo`` source (a stereo matcher, "precomputed" or "gt"): also
+        require what it needs for every labelled frame.
     videos : list of str, optional
         Only these videos.
     max_problems : int, optional
