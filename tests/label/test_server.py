@@ -308,3 +308,22 @@ def test_allow_remote_is_explicit(tmp_path):
     make_dataset(tmp_path)
     with pytest.raises(BVSError, match="--allow-remote"):
         serve(tmp_path, host="0.0.0.0")
+
+
+def test_cli_ctrl_c_stops_cleanly(tmp_path):
+    import signal
+    make_dataset(tmp_path)
+    proc = subprocess.Popen([sys.executable, "-m", "bvs.cli.main", "label", str(tmp_path),
+                             "--no-browser"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        lines = [proc.stdout.readline() for _ in range(2)]
+        assert "serving http://127.0.0.1:" in lines[1] and "#token=" in lines[1]
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+        assert proc.returncode == 0, err
+        assert "stopped" in out and "Traceback" not in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)

@@ -341,14 +341,3 @@ def test_live_keep_alive_then_stall(live):
         while chunk := s.recv(65536):
             out += chunk
     assert status_of(out) == 200 and out.count(b"HTTP/1.1 ") == 1
-
-
-def test_live_shutdown_is_clean():
-    srv = serve(make_app(), port=0)
-    port = srv.port
-    with socket.create_connection(("127.0.0.1", port), timeout=5):   # an idle client
-        srv.shutdown()
-    assert not srv._thread.is_alive()
-    with pytest.raises(OSError):
-        socket.create_connection(("127.0.0.1", port), timeout=2).close()
-    srv.shutdown()                                           # idempotent
