@@ -15,6 +15,7 @@ figure 4.1 reads unchanged: ``cap(CaptureCV.video)`` reads videos and
 from __future__ import annotations
 
 import re
+import time
 
 import cv2
 import numpy as np
@@ -182,6 +183,7 @@ class CaptureCV(bvs.Module):
     # -- work -------------------------------------------------------------------
 
     def _read(self) -> bvs.Status:
+        stamp = time.time_ns()  # capture stamp of every node's frame (grabbed together)
         fs = self.source.read()
         if fs is None:
             self.log.info("end of data after frame %s", getattr(self.source, "counter", "?"))
@@ -189,8 +191,8 @@ class CaptureCV(bvs.Module):
         if not fs.complete:
             return bvs.Status.NOINPUT
         for i, img in enumerate(fs.images, start=1):
-            self.outputs[f"out{i}"].send(img)
-        self.outFrame.send(fs.counter)
+            self.outputs[f"out{i}"].send(img, stamp=stamp)
+        self.outFrame.send(fs.counter, stamp=stamp)
         return bvs.Status.OK
 
     def _write(self) -> bvs.Status:
