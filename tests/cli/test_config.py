@@ -121,3 +121,16 @@ def test_eval_refuses_negative_workers(tmp_path, capsys):
         main(["eval", str(tmp_path), "--workers", "-3"])
     assert exc.value.code == 2
     assert "argument --workers: '-3' is not a whole number >= 1" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["label", "DATA", "--step", "0"], "argument --step: '0' is not a whole number >= 1"),
+    (["label", "DATA", "--start", "-5"], "argument --start: '-5' is not a whole number >= 0"),
+    (["sim", "OUT", "--supersample", "-1"],
+     "argument --supersample: '-1' is not a whole number >= 1"),
+])
+def test_other_commands_refuse_negative_counts(capsys, argv, what):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert what in capsys.readouterr().err

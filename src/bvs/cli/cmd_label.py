@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import webbrowser
 
+from .common import non_negative_int, positive_int
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -23,8 +25,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--allow-remote", action="store_true",
                    help="allow a --host that is not a loopback address (logs a warning: "
                         "anyone who can reach it and has the token URL can edit labels)")
-    p.add_argument("--start", type=int, default=30, help="first frame to label (default 30)")
-    p.add_argument("--step", type=int, default=5, help="label every STEP-th frame (default 5)")
+    p.add_argument("--start", type=non_negative_int, default=30,
+                   help="first frame to label (default 30)")
+    p.add_argument("--step", type=positive_int, default=5,
+                   help="label every STEP-th frame (default 5)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.set_defaults(func=run)
 

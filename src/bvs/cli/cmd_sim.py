@@ -6,6 +6,7 @@ import argparse
 import logging
 
 from ..errors import BVSError
+from .common import positive_int
 
 
 def register(sub) -> None:
@@ -29,7 +30,7 @@ def register(sub) -> None:
     p.add_argument("--raw", action="store_true",
                    help="render unrectified views with lens distortion and a slightly rotated "
                    "right camera; calib.yml holds the true calibration")
-    p.add_argument("--supersample", type=int, default=2, metavar="N",
+    p.add_argument("--supersample", type=positive_int, default=2, metavar="N",
                    help="anti-aliasing: N x N rays per pixel, averaged (default 2; 1 = off); "
                    "ground truth comes from the pixel-centre ray")
     p.add_argument("--list", action="store_true", help="list the videos and exit")
