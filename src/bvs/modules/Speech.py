@@ -7,9 +7,10 @@ and :mod:`bvs.guide.speech` (espeak-ng)::
 
 Messages ("stop", "obstacle ahead, 2 metres", "path clear", "keep left", "keep right")
 are spoken only on a change of state, at most one every ``minInterval`` seconds, "stop"
-at once. Time is the frame time ``round / frameRate``, so a run gives the same WAV
-every time. ``wavFile`` receives the whole session (the messages at their frame times)
-when the system stops; ``messageDirectory`` one WAV per message spoken. ``play`` speaks
+at once; a new message cuts the one still being spoken. Time is the frame time
+``round / frameRate``, so a run gives the same WAV every time. ``wavFile`` receives the
+whole session (the messages at their frame times) when the system stops;
+``messageDirectory`` one WAV per message spoken. ``play`` speaks
 live when sounddevice and an audio device exist (else a one-line note, and WAV only).
 Without espeak-ng the module says so in one line and goes on without sound (the
 messages still go to ``outMessage`` and the log), unless ``required`` is on.
@@ -109,7 +110,9 @@ class Speech(bvs.Module):
         self.outMessage.send(message)
         if self.available:
             clip = self.clip(message)
-            self.track = guide_audio.mix_into(self.track, clip, int(round(now * SPEECH_RATE)))
+            start = int(round(now * SPEECH_RATE))
+            self.track[start:] = 0.0          # a new message cuts the one still being spoken
+            self.track = guide_audio.mix_into(self.track, clip, start)
             if self.messageDirectory:
                 name = f"speech_{len(self.spoken):04d}_{message.split(',')[0].replace(' ', '_')}"
                 guide_audio.write_wav(Path(self.messageDirectory) / f"{name}.wav", clip,
