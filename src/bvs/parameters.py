@@ -11,32 +11,15 @@ mean in a config file. Cores then receive typed values only.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from .config import Config, Value, convert
 from .errors import ConfigError
+from .suggest import did_you_mean
 
-__all__ = ["Param", "ParamSet", "attach", "did_you_mean", "parse_assignments",
-           "split_assignment"]
-
-
-def did_you_mean(word: str, known: Iterable[str]) -> str:
-    """``" (did you mean X?)"`` for the closest of ``known``, or ``""``.
-
-    Examples
-    --------
-    >>> did_you_mean("dispmax", ["disp_max", "disp_min", "beta"])
-    ' (did you mean disp_max?)'
-    >>> did_you_mean("zzz", ["beta"])
-    ''
-    """
-    known = list(known)
-    by_lower = {k.lower(): k for k in known}
-    close = difflib.get_close_matches(word.lower(), list(by_lower), n=1, cutoff=0.6)
-    return f" (did you mean {by_lower[close[0]]}?)" if close else ""
+__all__ = ["Param", "ParamSet", "attach", "parse_assignments", "split_assignment"]
 
 
 @dataclass(frozen=True)

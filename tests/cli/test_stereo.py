@@ -78,7 +78,7 @@ def test_errors_are_one_line_with_code_2(pair, tmp_path, capsys):
         (["stereo", lp, rp, "--set", "elas.dispmax=3", "-o", out], "unknown ELAS parameter"),
         (["stereo", lp, rp, "--set", "elas.disp_max", "-o", out], "SECTION.NAME=VALUE"),
         (["stereo", lp, rp, "--set", "disp_max=3", "-o", out], "SECTION.NAME=VALUE"),
-        (["stereo", lp, rp, "--set", "elsa.disp_max=3", "-o", out], "did you mean elas"),
+        (["stereo", lp, rp, "--set", "elsa.disp_max=3", "-o", out], "did you mean 'elas'"),
         (["stereo", lp, rp, "--set", "sgbm.blockSize=9", "-o", out], "not elas"),
         (["stereo", lp, rp, "--set", "elas.add_corners=maybe", "-o", out], "not a boolean"),
         (["stereo", lp, rp, "--method", "bm", "--preset", "thesis", "-o", out], "no presets"),

@@ -52,5 +52,5 @@ def test_values_are_typed():
 
 
 def test_unknown_name_gets_a_suggestion():
-    with pytest.raises(ValueError, match="did you mean disp_max"):
+    with pytest.raises(ValueError, match="did you mean 'disp_max'"):
         elas.Params().replace(dispmax=3)

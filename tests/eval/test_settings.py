@@ -52,9 +52,9 @@ def test_ground_names_in_either_spelling_and_typed():
 
 @pytest.mark.parametrize("item,msg", [
     ("elas.add_corners=maybe", "not a boolean"),
-    ("elas.dispmax=3", "did you mean disp_max"),
-    ("ground.blocksise=3", "did you mean block_size"),
-    ("grund.block_size=3", "did you mean ground"),
+    ("elas.dispmax=3", "did you mean 'disp_max'"),
+    ("ground.blocksise=3", "did you mean 'block_size'"),
+    ("grund.block_size=3", "did you mean 'ground'"),
     ("sgbm.blockSize=3", "not elas"),
     ("ground.block_size=1", "minimum"),
     ("ground.min_valid_fraction=2", "maximum"),

@@ -34,7 +34,7 @@ def test_contents():
     assert registry.get("elas").params is elas.PARAMETERS
     assert all(registry.get(n).params is PARAMETERS for n in registry.opencv_names())
     assert registry.sections() == {"elas": elas.PARAMETERS, "sgbm": PARAMETERS}
-    with pytest.raises(BVSError, match="did you mean sgbm"):
+    with pytest.raises(BVSError, match="did you mean 'sgbm'"):
         registry.get("sgmb")
 
 
@@ -80,5 +80,5 @@ def test_match_checks_names_and_presets():
         registry.get("sgbm").match(left, left, numdisp=16)
     with pytest.raises(BVSError, match="no presets"):
         registry.get("sgbm").match(left, left, "thesis")
-    with pytest.raises(BVSError, match="did you mean thesis"):
+    with pytest.raises(BVSError, match="did you mean 'thesis'"):
         registry.get("elas").match(left, left, "thesys")

@@ -112,7 +112,7 @@ class Params:
         """A copy with some parameters changed; unknown names raise ValueError."""
         unknown = sorted(set(overrides) - set(PARAM_NAMES))
         if unknown:
-            from ..parameters import did_you_mean
+            from ..suggest import did_you_mean
 
             hint = did_you_mean(unknown[0], PARAM_NAMES) if len(unknown) == 1 else ""
             raise ValueError(f"unknown ELAS parameter(s): {', '.join(unknown)}{hint}")

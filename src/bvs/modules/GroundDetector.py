@@ -52,5 +52,5 @@ class GroundDetector(bvs.Module):
         return bvs.Status.OK
 
 
-attach(GroundDetector, {p.option_name: bvs.Option(p.type, p.default, p.doc)
+attach(GroundDetector, {p.option_name: bvs.Option(p.type, p.default, p.doc, min=p.low, max=p.high)
                         for p in ground.PARAMETERS})

@@ -73,4 +73,5 @@ class StereoCV(bvs.Module):
         return bvs.Status.OK
 
 
-attach(StereoCV, {p.name: bvs.Option(p.type, p.default, p.doc) for p in PARAMETERS})
+attach(StereoCV, {p.name: bvs.Option(p.type, p.default, p.doc, min=p.low, max=p.high)
+                  for p in PARAMETERS})

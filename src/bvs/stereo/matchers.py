@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from ..errors import BVSError
-from ..parameters import did_you_mean
+from ..suggest import did_you_mean
 from .params import ALGORITHMS, CPU_ALGORITHMS, CUDA_ALGORITHMS, PARAMETERS
 
 __all__ = [

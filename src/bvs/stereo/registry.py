@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import BVSError
-from ..parameters import ParamSet, did_you_mean
+from ..parameters import ParamSet
+from ..suggest import did_you_mean
 from . import matchers
 
 __all__ = ["Method", "get", "names", "opencv_names", "register", "sections"]
