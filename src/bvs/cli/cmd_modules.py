@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import os
 from typing import Any
 
 from ..config import Config
 from ..connector import type_name
 from ..loader import Loader
+from ..system_options import module_path
 from .jsonout import emit, stdout_to_stderr
 
 
@@ -25,13 +25,8 @@ def register(sub) -> None:
 
 def _loader(args: argparse.Namespace) -> Loader:
     dirs = list(args.module_path)
-    if args.conf:
-        cfg = Config.from_file(args.conf)
-        base = os.path.dirname(os.path.abspath(args.conf))
-        e = cfg.raw("bvs", "modulePath")
-        for v in ([e] if isinstance(e, str) else e or []):
-            dirs += [p if os.path.isabs(p) else os.path.join(base, p)
-                     for p in v.split(":") if p.strip()]
+    if args.conf:  # each folder relative to the config file that names it
+        dirs += module_path(Config.from_file(args.conf))
     return Loader(dirs)
 
 
