@@ -58,6 +58,7 @@ class Loader:
         self.module_path = [os.path.abspath(p) for p in (module_path or [])]
         self._file_modules: dict[str, types.ModuleType] = {}
         self._warned_shadowed: set[str] = set()
+        self._eps: dict[str, importlib.metadata.EntryPoint] | None = None
 
     # -- discovery ------------------------------------------------------------
 
@@ -67,7 +68,12 @@ class Loader:
                 f"{ENTRY_POINT_GROUP!r}; modulePath: {dirs}")
 
     def _entry_points(self) -> dict[str, importlib.metadata.EntryPoint]:
-        return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+        # Read once per loader: scanning the installed distributions costs about a
+        # millisecond, paid by every load of a module otherwise.
+        if self._eps is None:
+            self._eps = {ep.name: ep
+                         for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+        return self._eps
 
     def find(self, library: str) -> LibraryRef:
         """Locate a library without importing it."""

@@ -169,6 +169,10 @@ def release(name: str) -> bool:
         if any(key.startswith(prefix) for key in manager.loggerDict):
             return False
         del manager.loggerDict[full]
+        # Before the bvs logger exists, a placeholder for it lists its children.
+        placeholder = manager.loggerDict.get(ROOT)
+        if isinstance(placeholder, logging.PlaceHolder):
+            placeholder.loggerMap.pop(lg, None)
     return True
 
 

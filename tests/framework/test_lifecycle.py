@@ -118,3 +118,39 @@ def test_blocking_run_while_running_in_the_background_is_refused(tmp_path):
                 s.run(rounds=1)
         finally:
             s.pause()
+
+
+def test_load_unload_cycles_in_own_pools_do_not_grow_memory(tmp_path):
+    """5 000 load/unload cycles of a module in a pool of its own, each with a new id:
+    pool threads are joined and dropped between rounds and the per-module loggers go,
+    so the memory still allocated afterwards (tracemalloc) stays small."""
+    import gc
+    import logging
+    import threading
+    import tracemalloc
+
+    with system(tmp_path, "modules = c(Counter)\n") as s:  # Counter keeps no history
+        def cycle(i):
+            s.load_module(f"+m{i}(Multiply).inValue(c.out)")
+            s.step()
+            s.unload_module(f"m{i}")
+
+        for i in range(100):  # warm-up: imports, caches, first allocations
+            cycle(i)
+        s.step()
+        gc.collect()
+        tracemalloc.start()
+        try:
+            base, _ = tracemalloc.get_traced_memory()
+            for i in range(100, 5100):
+                cycle(i)
+            s.step()  # the last pool thread is dropped at this barrier
+            gc.collect()
+            grown = tracemalloc.get_traced_memory()[0] - base
+        finally:
+            tracemalloc.stop()
+        assert len(s.control._retired) <= 1
+        assert not any(t.name.startswith("bvs-pool-m") for t in threading.enumerate())
+        assert not any(name.startswith("bvs.m") for name in logging.Logger.manager.loggerDict)
+    # measured: ~35 kB; keeping the threads or the loggers: 11 MB or 2 MB
+    assert grown < 500_000, f"{grown} bytes more after 5000 cycles"

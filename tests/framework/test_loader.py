@@ -293,3 +293,125 @@ def test_helper_libraries_load(tmp_path):
     with system(tmp_path, "modules = s(Src)\nmodules += r(Rec).in(s.out)\n") as s:
         s.step(2)
         assert s.module("r").seen == [(0, 1), (1, 2)]
+
+
+# -- SystemExit in module code is contained (issue 9, section 3) ---------------------------
+
+
+def test_sys_exit_at_import_is_a_load_error(tmp_path):
+    module_file(tmp_path / "mods", "Quitter", "import sys\nsys.exit(4)\n")
+    with pytest.raises(LoaderError, match=r"cannot import module library 'Quitter' from .*"
+                                          r"Quitter.py: the module called sys.exit\(4\)"):
+        system(tmp_path, "modules = q(Quitter)\n")
+    with system(tmp_path, "modules = s(Src)\n") as s:  # at runtime: the system goes on
+        with pytest.raises(LoaderError, match=r"sys.exit\(4\)"):
+            s.load_module("q(Quitter)")
+        assert s.step(2) == 2 and list(s.modules) == ["s"]
+
+
+EXIT_IN = '''
+    import sys
+    import bvs
+
+    class ExitIn(bvs.Module):
+        where = bvs.Option(str, "", "init or setup")
+
+        def __init__(self, *args, **kw):
+            super().__init__(*args, **kw)
+            if self.where == "init":
+                sys.exit("no camera")
+
+        def setup(self):
+            if self.where == "setup":
+                raise SystemExit(5)
+
+        def execute(self):
+            pass
+'''
+
+
+@pytest.mark.parametrize("where, message", [
+    ("init", "module 'x' (ExitIn): constructor failed: the module called sys.exit('no camera')"),
+    ("setup", "module 'x' (ExitIn): setup failed: the module called sys.exit(5)"),
+])
+def test_sys_exit_in_constructor_or_setup_is_a_setup_error(tmp_path, where, message):
+    from bvs.errors import SetupError
+
+    module_file(tmp_path / "mods", "ExitIn", EXIT_IN)
+    with pytest.raises(SetupError) as exc:
+        system(tmp_path, f"modules = x(ExitIn)\n[x]\nwhere = {where}\n")
+    assert str(exc.value) == message
+
+
+def test_sys_exit_at_hotswap_keeps_the_old_code(swap_system, caplog):
+    s, path = swap_system
+    s.step(2)
+    path.write_text("import sys\nsys.exit(7)\n")
+    with caplog.at_level(logging.ERROR, logger="bvs.system"):
+        assert s.hotswap("w") is False
+    assert any("hotswap w failed, keeping the old code" in r.getMessage()
+               and "sys.exit(7)" in r.getMessage() for r in caplog.records)
+    s.step(1)
+    assert s.module("w").out.value == 30  # the old code: count 3 * factor 10
+
+
+def test_sys_exit_in_on_hotswap_is_logged(swap_system, caplog):
+    s, path = swap_system
+    s.step(1)
+    path.write_text(textwrap.dedent(SWAP_V2.replace("self.swaps += 1", "raise SystemExit(2)")))
+    with caplog.at_level(logging.ERROR):
+        assert s.hotswap("w") is True
+    assert any(r.name == "bvs.w" and "on_hotswap() failed" in r.getMessage()
+               for r in caplog.records)
+    s.step(1)
+    assert s.module("w").out.value == 21
+
+
+# -- hot swap re-checks the connections of the new class ------------------------------------
+
+SWAP_NO_OUT = SWAP_V1.replace("out = bvs.Output(object)", "result = bvs.Output(object)") \
+    .replace("self.out.send", "self.result.send")
+SWAP_STR_IN = SWAP_V1.replace("inValue = bvs.Input(int)", "inValue = bvs.Input(str)")
+
+
+def test_hotswap_refuses_to_drop_a_connected_output(swap_system, caplog):
+    s, path = swap_system
+    s.step(2)
+    path.write_text(textwrap.dedent(SWAP_NO_OUT))
+    with caplog.at_level(logging.ERROR, logger="bvs.system"):
+        assert s.hotswap("w") is False
+    assert s.hotswap_error.startswith("module 'w': output 'out' is connected to r.in but the "
+                                      "new Swap has no output 'out'")
+    assert any("hotswap w failed, keeping the old code" in r.getMessage()
+               for r in caplog.records)
+    w = s.module("w")
+    s.step(1)
+    assert w.out.value == 30 and "result" not in w.outputs  # old code, old connectors
+    # with the reader unloaded first, the same swap goes through
+    s.unload_module("r")
+    assert s.hotswap("w") is True
+    assert "out" not in w.outputs and not hasattr(w, "out") and "result" in w.outputs
+    s.step(1)
+    assert w.result.value == 40
+
+
+def test_hotswap_refuses_a_connector_type_that_no_longer_fits(swap_system):
+    s, path = swap_system
+    path.write_text(textwrap.dedent(SWAP_STR_IN))
+    assert s.hotswap("w") is False
+    assert s.hotswap_error.startswith("module 'w': input 'inValue' now expects str, which does "
+                                      "not fit s.out (int)")
+    assert s.module("w").inputs["inValue"].type is int
+
+
+def test_hotswap_type_change_allowed_without_type_matching(tmp_path):
+    write_libraries(tmp_path / "mods")
+    path = module_file(tmp_path / "mods", "Swap", SWAP_V1)
+    conf = tmp_path / "nt.conf"
+    conf.write_text("[bvs]\nmodulePath = mods\nconnectorTypeMatching = off\nmodules = s(Src)\n"
+                    "modules += w(Swap).inValue(s.out)\n")
+    with bvs.BVS(config=conf, log=False) as s:
+        path.write_text(textwrap.dedent(SWAP_STR_IN))
+        assert s.hotswap("w") is True
+        assert s.module("w").inputs["inValue"].type is str
+        assert s.module("w").inputs["inValue"].source is s.module("s").out

@@ -234,3 +234,49 @@ def test_option_config_name_differs_from_attribute():
     assert M("m", numNodes=4).n == 4 and M("m", n=5).n == 5
     assert M("m", config=cfg, section="other").n == 1  # another section: the default
     assert [o.name for o in M.declared_options()] == ["onError", "numNodes"]
+
+
+# -- hot swap rebinding (Module.rebind) and fault() --------------------------------------------
+
+
+def test_rebind_initialises_new_options_like_init_without_sharing_defaults():
+    class V1(bvs.Module):
+        out = bvs.Output(int)
+
+        def execute(self):
+            pass
+
+    class V2(bvs.Module):
+        out = bvs.Output(int)
+        tags = bvs.Option(list[str], ["x"], "a mutable default")
+        gain = bvs.Option(float, 1.0, "read from the config on rebind")
+
+        def execute(self):
+            pass
+
+    cfg = bvs.Config.from_string("[a]\ngain = 2.5\n")
+    a, b = V1("a", config=cfg), V1("b", config=cfg)
+    a.state = "kept"
+    for m in (a, b):
+        assert m.rebind_problems(V2) == []
+        m.rebind(V2)
+    assert type(a) is V2 and a.state == "kept" and a.out is a.outputs["out"]
+    assert a.gain == 2.5 and b.gain == 1.0
+    a.tags.append("y")
+    assert b.tags == ["x"] and V2.tags.default == ["x"]  # no default shared or changed
+
+
+def test_fault_is_logged_and_counted(caplog):
+    from bvs.info import SystemInfo
+
+    class Rec(bvs.Module):
+        def execute(self):
+            self.fault("could not write frame 3")
+
+    info = SystemInfo()
+    m = Rec("rec", info=info)
+    with caplog.at_level(logging.ERROR, logger="bvs.rec"):
+        m.execute()
+        Rec("alone").execute()  # without a system: logged only
+    assert [r.getMessage() for r in caplog.records] == ["fault: could not write frame 3"] * 2
+    assert info.tally.faults == {"rec": 1} and bool(info.tally)
