@@ -39,10 +39,14 @@ def _on_disk(dispatcher) -> bool:
 
 
 def compile_pending() -> bool:
-    """True when a match in this process will compile kernels first (cold cache).
+    """True when a match in this process will first compile for seconds (cold cache).
 
-    A kernel is ready when this process already compiled it, or numba's cache holds
-    it for the current source. Uses numba's cache index (a private API); when that
-    cannot be read the kernel counts as not cached.
+    A kernel is ready when this process already compiled it, or numba's cache index
+    holds it for its current source (a private numba API; unreadable counts as not
+    cached). The cache counts as cold when fewer than half of the kernels are ready: a
+    fresh install has none, while one match caches all but the few that other settings
+    use (the median filter of MIDDLEBURY, say), which compile in about a second.
     """
-    return any(not k.signatures and not _on_disk(k) for k in kernels())
+    ks = kernels()
+    ready = sum(1 for k in ks if k.signatures or _on_disk(k))
+    return 2 * ready < len(ks)
