@@ -34,3 +34,26 @@ def test_textureless_pair_gives_no_estimate():
     flat = np.full((80, 200), 90, np.uint8)
     assert search.estimate_max_disparity(flat, flat) is None
     assert search.search_range_warning(flat, flat, 0, 16) is None
+
+
+def test_stereocv_warns_once_per_setting(caplog):
+    from bvs.modules.StereoCV import StereoCV
+    from bvs.testing import feed
+
+    left, right = _pair(120, w=400)
+    caplog.set_level("WARNING", logger="bvs")
+    m = StereoCV("cv", numDisparities=64)
+    m.setup()
+    src_l, src_r = feed(m, "inL", left), feed(m, "inR", right)
+    m.execute()
+    assert "cv.numDisparities=128" in caplog.text
+    caplog.clear()
+    src_l.send(left)
+    src_r.send(right)
+    m.execute()
+    assert "numDisparities" not in caplog.text          # once, not every round
+    m.set_option("numDisparities", "128")
+    src_l.send(left)
+    src_r.send(right)
+    m.execute()
+    assert "numDisparities" not in caplog.text          # enough now

@@ -3,7 +3,9 @@
 A thin adapter over :func:`bvs.stereo.make_matcher`; the algorithms and their
 parameters are those of the stereo registry (:mod:`bvs.stereo.registry`).
 ``set stereo.algorithm=sgbm`` (or any parameter) in the shell rebuilds the matcher
-before the next round. The CUDA
+before the next round. The first pair after each change is checked against the search
+range: a ``numDisparities`` below the pair's estimated largest disparity is warned
+(:func:`bvs.stereo.search.search_range_warning`). The CUDA
 matchers (``cuda_bm``, ``cuda_bp``, ``cuda_csbp``) need an OpenCV build with CUDA and a
 device; otherwise selecting them logs a clear error and the previous matcher stays.
 """
@@ -16,6 +18,7 @@ import bvs
 from bvs.errors import BVSError
 from bvs.parameters import attach
 from bvs.stereo import PARAMETERS, cuda_available, make_matcher, receive_pair, registry
+from bvs.stereo.search import search_range_warning
 
 
 class StereoCV(bvs.Module):
@@ -35,6 +38,7 @@ class StereoCV(bvs.Module):
         super().__init__(*args, **kwargs)
         self.matcher = None
         self._dirty = True
+        self._range_checked = False
 
     def _build(self):
         params = {p.name: getattr(self, p.name) for p in PARAMETERS}
@@ -50,6 +54,16 @@ class StereoCV(bvs.Module):
 
     def on_option_changed(self, name: str, old, new) -> None:
         self._dirty = True
+        self._range_checked = False
+
+    def _check_range(self, left: np.ndarray, right: np.ndarray) -> None:
+        """Warn once (per setting) when numDisparities stops short of the pair's range."""
+        self._range_checked = True
+        p = self.matcher.params
+        warning = search_range_warning(left, right, int(p["minDisparity"]),
+                                       int(p["numDisparities"]), self.id)
+        if warning:
+            self.log.warning("%s", warning)
 
     def execute(self) -> bvs.Status:
         pair = receive_pair(self.inL, self.inR)
@@ -65,6 +79,8 @@ class StereoCV(bvs.Module):
                     raise
                 self.log.error("%s; keeping %s", e, self.matcher.algorithm)
             self._dirty = False
+        if not self._range_checked:
+            self._check_range(left, right)
         self.outL.send(self.matcher(left, right))
         if self.outR.active:
             r = self.matcher(np.ascontiguousarray(right[:, ::-1]),
