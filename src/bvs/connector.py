@@ -58,23 +58,6 @@ _make_meta = tuple.__new__  # Meta(...) without NamedTuple's argument parsing (h
 _NO_SHARED: tuple[Any, int, Meta | None] = (None, 0, None)
 
 
-def _round_of(module: Any) -> int:
-    info = getattr(module, "info", None)
-    return info.round if info is not None else 0
-
-
-def _passed_on_stamp(module: Any, rnd: int) -> int:
-    """The newest stamp ``module`` received in round ``rnd``, else the time now."""
-    best = -1
-    inputs = getattr(module, "inputs", None)
-    if inputs:
-        for port in inputs.values():
-            meta = port.meta
-            if meta is not None and port.rx_round == rnd and meta.stamp > best:
-                best = meta.stamp
-    return best if best >= 0 else _time_ns()
-
-
 class _ConnectorDecl(Declaration):
     """Class-level declaration; instances get a port under the same attribute."""
 
@@ -179,11 +162,22 @@ class OutputPort:
         if isinstance(value, _ndarray):
             value.flags.writeable = False
         module = self.module
-        rnd = _round_of(module)
-        if stamp is None:
-            stamp = _passed_on_stamp(module, rnd)
+        info = getattr(module, "info", None)
+        rnd = 0 if info is None else info.round
+        if stamp is None:  # pass-on (inlined: this is the hot path of every module)
+            stamp = -1
+            inputs = getattr(module, "inputs", None)
+            if inputs:
+                for port in inputs.values():
+                    meta = port.meta
+                    if meta is not None and port.rx_round == rnd and meta[1] > stamp:
+                        stamp = meta[1]
+            if stamp < 0:
+                stamp = _time_ns()
+        elif type(stamp) is not int:
+            stamp = int(stamp)
         version = self.version + 1
-        self.meta = _make_meta(Meta, (rnd, int(stamp), version))
+        self.meta = _make_meta(Meta, (rnd, stamp, version))
         self.value = value
         self.version = version
 
@@ -261,7 +255,8 @@ class InputPort:
             return None
         self.seen = version
         self.meta = meta
-        self.rx_round = _round_of(self.module)
+        info = getattr(self.module, "info", None)
+        self.rx_round = 0 if info is None else info.round
         return value
 
     def peek(self) -> Any:
