@@ -120,3 +120,24 @@ def test_eval_says_when_elas_compiles_first(tmp_path, monkeypatch, caplog):
         monkeypatch.setattr(bvs.elas, "compile_pending", lambda cold=cold: cold)
         beval.evaluate(ds, None, stereo="elas", videos=["walk"], progress=False)
         assert (bvs.elas.COMPILE_MESSAGE in caplog.text) is cold
+
+
+def test_eval_warns_when_num_disparities_is_too_small(tmp_path, caplog):
+    from bvs import eval as beval
+    from bvs.dataset import layout
+
+    rng = np.random.default_rng(0)
+    img = rng.integers(0, 256, (96, 320)).astype(np.uint8)
+    label = np.zeros(img.shape, np.uint8)
+    label[60:] = 255
+    layout.write_frame(tmp_path / "ds", "far", 1, img, np.roll(img, -40, axis=1),
+                       label=label)
+    layout.write_videos(tmp_path / "ds", ["far"])
+    caplog.set_level("WARNING", logger="bvs")
+    beval.evaluate(tmp_path / "ds", None, stereo="sgbm", progress=False,
+                   stereo_params={"numDisparities": 16})
+    assert "sgbm.numDisparities=48" in caplog.text and "video far frame 1" in caplog.text
+    caplog.clear()
+    beval.evaluate(tmp_path / "ds", None, stereo="sgbm", progress=False,
+                   stereo_params={"numDisparities": 64})
+    assert "numDisparities" not in caplog.text

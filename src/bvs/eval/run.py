@@ -65,6 +65,26 @@ def _announce_compile(stereo: str) -> None:
         log.info("%s", method.compile_message)
 
 
+def _check_search_range(ds: Dataset, task: tuple[str, int], stereo: str,
+                        params: dict[str, Any]) -> None:
+    """Warn when an OpenCV matcher's numDisparities stops short of the first frame's
+    disparities (a quick estimate; :func:`bvs.stereo.search.search_range_warning`)."""
+    from ..stereo import registry
+
+    method = registry.get(stereo) if stereo in registry.names() else None
+    if method is None or "numDisparities" not in method.params.names():
+        return
+    from ..stereo.search import search_range_warning
+
+    full = {**method.params.defaults(), **params}
+    video, frame = task
+    warning = search_range_warning(ds.left(video, frame, grey=True),
+                                   ds.right(video, frame, grey=True), full["minDisparity"],
+                                   full["numDisparities"], method.section)
+    if warning:
+        log.warning("%s (video %s frame %d)", warning, video, frame)
+
+
 def _default_preset(stereo: str) -> str | None:
     """The preset the matcher ran with (its registry default), None for the others."""
     from ..stereo import registry
@@ -157,6 +177,7 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None)
             for v, f in tasks]
     _announce_compile(stereo)
+    _check_search_range(ds, tasks[0], stereo, settings.stereo_params)
     results = _run(jobs, workers, progress)
     order = {t: i for i, t in enumerate(tasks)}
     results.sort(key=lambda r: order[(r.video, r.frame)])
