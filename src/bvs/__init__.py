@@ -15,14 +15,15 @@ The public API is what a module author and a client need::
 
 from .config import Config
 from .connector import Input, Output
-from .errors import BVSError, ConfigError, ConnectError, LoaderError
+from .errors import BVSError, ConfigError, ConnectError, LoaderError, SetupError
+from .info import RunSummary
 from .module import Module
 from .option import Option
 from .status import Status
 
 __all__ = [
     "BVS", "BVSError", "Config", "ConfigError", "ConnectError", "Input", "LoaderError",
-    "Module", "Option", "Output", "Status",
+    "Module", "Option", "Output", "RunSummary", "SetupError", "Status",
 ]
 __version__ = "0.1.0"
 

@@ -471,6 +471,8 @@ class BVS:
         self.control.pause()
         self.wait(0.5 if abandon else None)
         stuck = dict(self.control.in_execute()) if abandon and self.running else {}
+        if stuck:
+            self.control.ended_by = "quit"  # the run never reached a barrier to end at
         self.control.terminate(abandon=bool(stuck))
         for mid, seconds in stuck.items():
             log.warning("abandoned module %s in execute() after %.1f s; not torn down",

@@ -210,3 +210,84 @@ def test_step_zero_or_negative_runs_nothing(tmp_path):
     with system(tmp_path, "modules = s(Src)\n") as s:
         assert s.step(0) == 0 and s.step(-2) == 0 and s.run(rounds=0) == 0
         assert s.info.round == 0 and s.module("s").sent == []
+
+
+# -- the outcome of a run (BVS.outcome, RunSummary) ----------------------------------------
+
+
+def test_outcome_of_a_clean_run(tmp_path):
+    with system(tmp_path, "modules = s(Src)\n[s]\nlimit = 2\n") as s:
+        assert s.outcome().ended_by == "not run" and s.outcome().ok
+        s.run()
+        out = s.outcome()
+        assert (out.rounds, out.ended_by, out.shutdown_by, out.shutdown_by_error) == (
+            4, "SHUTDOWN", "s", False)
+        assert out.ok and out.exit_code == 0 and out.problems() == []
+        assert out.line() == "bvs: 4 rounds run, stopped by SHUTDOWN from s"
+
+
+def test_outcome_keeps_faults_of_unloaded_modules(tmp_path):
+    body = "modules = m(Status), s(Src)\n[m]\nscript = OK, RAISE\nonError = unload\n"
+    with system(tmp_path, body) as s:
+        s.step(3)
+        assert "m" not in s.modules
+        out = s.outcome()
+        assert out.exceptions == {"m": 1} and not out.ok and out.exit_code == 1
+        assert out.line() == ("bvs: 3 rounds run, stopped at the round limit after 1 module "
+                              "exception (m: 1)")
+
+
+BROKEN_SETUP = """
+import bvs
+
+class BadCam(bvs.Module):
+    def setup(self):
+        raise OSError("camera 3 does not open")
+
+    def execute(self):
+        pass
+
+    def teardown(self):
+        pass
+"""
+
+BAD_TEARDOWN = """
+import bvs
+
+class BadClose(bvs.Module):
+    def execute(self):
+        pass
+
+    def teardown(self):
+        raise OSError("disk full: the video file is not finalised")
+"""
+
+
+def test_outcome_counts_setup_and_teardown_failures(tmp_path):
+    from bvs.errors import SetupError
+
+    (tmp_path / "mods").mkdir()
+    (tmp_path / "mods" / "BadCam.py").write_text(BROKEN_SETUP)
+    (tmp_path / "mods" / "BadClose.py").write_text(BAD_TEARDOWN)
+    s = system(tmp_path, "modules = s(Src), w(BadClose)\n")
+    with pytest.raises(SetupError, match="module 'cam' \\(BadCam\\): setup failed: OSError: "
+                                         "camera 3 does not open"):
+        s.load_module("cam(BadCam)")
+    assert s.step(2) == 2 and "cam" not in s.modules
+    s.quit()
+    out = s.outcome()
+    assert list(out.setup_failures) == ["cam"] and out.faults == {"w": 1}
+    assert out.line().endswith("after 1 reported fault (w: 1), 1 setup failure (cam)")
+
+
+def test_run_summary_line_and_ok():
+    from bvs.info import RunSummary
+
+    summary = RunSummary(rounds=120, ended_by="SHUTDOWN", shutdown_by="calib",
+                         shutdown_by_error=True, exceptions={"calib": 2})
+    assert summary.line() == ("bvs: 120 rounds run, stopped by SHUTDOWN from calib (onError) "
+                              "after 2 module exceptions (calib: 2)")
+    assert not summary.ok
+    assert RunSummary(1, "SIGTERM").line() == "bvs: 1 round run, stopped by SIGTERM"
+    assert RunSummary(1, "SIGTERM").ok
+    assert not RunSummary(5, "paused", internal_errors=1).ok

@@ -151,6 +151,7 @@ def test_load_unload_cycles_in_own_pools_do_not_grow_memory(tmp_path):
             tracemalloc.stop()
         assert len(s.control._retired) <= 1
         assert not any(t.name.startswith("bvs-pool-m") for t in threading.enumerate())
-        assert not any(name.startswith("bvs.m") for name in logging.Logger.manager.loggerDict)
+        loggers = logging.Logger.manager.loggerDict
+        assert not any(f"bvs.m{i}" in loggers for i in range(5100))
     # measured: ~35 kB; keeping the threads or the loggers: 11 MB or 2 MB
     assert grown < 500_000, f"{grown} bytes more after 5000 cycles"

@@ -8,6 +8,8 @@ import re
 import signal
 import sys
 import textwrap
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -225,3 +227,135 @@ def test_interactive_shell_ctrl_d_or_sigterm_quits(tmp_path, how):
         p.close(force=True)
     assert p.exitstatus == 0 and p.signalstatus is None
     assert "Traceback" not in p.before
+
+
+# -- a module stuck in execute() does not freeze the shell (issue 9, section 3) --------------
+
+BLOCKER = '''
+    import pathlib
+    import threading
+    import time
+    import bvs
+
+    class Blocker(bvs.Module):
+        """Blocks in execute() of round `at` until `gate` is set or file `release` exists."""
+        at = bvs.Option(int, 2, "round that blocks")
+        release = bvs.Option(str, "", "a file whose existence ends the block")
+
+        def setup(self):
+            self.gate = threading.Event()
+            self.calls = 0
+            self.torn_down = False
+
+        def execute(self):
+            self.calls += 1
+            if self.info.round == self.at:
+                print("blocking now", flush=True)
+                while not self.gate.wait(0.01):
+                    if self.release and pathlib.Path(self.release).exists():
+                        break
+
+        def teardown(self):
+            self.torn_down = True
+'''
+
+
+@pytest.fixture
+def stuck(tmp_path):
+    """A shell whose pool `bp` holds b(Blocker), then r(Rec); b blocks in round 2."""
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "Blocker.py").write_text(textwrap.dedent(BLOCKER))
+    s = system(tmp_path, "modules = s(Src), [bp]b(Blocker), [bp]r(Rec).in(s.out)\n")
+    sh = Shell(s)
+    s.command_patience = 0.5
+    sh.execute("run")
+    deadline = time.time() + 20
+    while not s.in_execute(0.6) and time.time() < deadline:
+        time.sleep(0.01)
+    assert s.in_execute(0.6), "the blocker never blocked"
+    yield sh
+    s.module("b").gate.set() if "b" in s.modules else None
+    s.quit()
+
+
+def test_stuck_module_shell_answers(stuck):
+    sh, s = stuck, stuck.system
+    stats = sh.execute("stats")
+    assert re.search(r"^in execute: b for \d+\.\d s$", stats, re.M), stats
+    assert re.fullmatch(r"pausing; waiting for module b \(in execute for \d+\.\d s\)",
+                        sh.execute("pause"))
+    assert sh.execute("step") == "running; pause first"
+    assert re.fullmatch(r"error: set b\.at=9: not applied, waiting for module b \(in execute "
+                        r"for \d+\.\d s\)", sh.execute("set b.at=9"))
+    assert s.module("b").at == 2  # the withdrawn command was not applied later either
+    s.module("b").gate.set()
+    assert s.wait(10) and sh.execute("pause").startswith("paused at round 3")
+    assert s.module("b").at == 2 and s.module("r").seen[-1][0] == 2
+
+
+def test_quit_waits_then_completes_when_the_module_returns(stuck):
+    sh, s = stuck, stuck.system
+    out = sh.execute("quit")
+    assert re.fullmatch(r"waiting for module b \(in execute for \d+\.\d s\); quit again to "
+                        r"abandon it", out)
+    assert not sh.done and sh.quit_pending
+    s.module("b").gate.set()
+    deadline = time.time() + 10
+    while not sh.done and time.time() < deadline:
+        time.sleep(0.01)
+    assert sh.done and not s.running
+
+
+def test_second_quit_abandons_the_stuck_module_and_tears_down_the_rest(stuck):
+    sh, s = stuck, stuck.system
+    b, r = s.module("b"), s.module("r")
+    assert sh.execute("quit").startswith("waiting for module b")
+    assert sh.execute("quit") == "abandoned module b in execute(); bye"
+    assert sh.done and r.torn_down == 1 and not b.torn_down
+    out = s.outcome()
+    assert list(out.abandoned) == ["b"] and not out.ok
+    assert "module b abandoned in execute() after" in out.line()
+    seen = len(r.seen)
+    (thread,) = [t for t in threading.enumerate() if t.name == "bvs-pool-bp"]
+    b.gate.set()  # the abandoned thread ends; no further module code runs
+    thread.join(10)
+    assert not thread.is_alive() and len(r.seen) == seen and b.calls == 3
+
+
+@pytest.mark.parametrize("second", ["quit", "ctrl-c"])
+def test_interactive_shell_with_a_stuck_module(tmp_path, second):
+    pexpect = pytest.importorskip("pexpect")
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "Blocker.py").write_text(textwrap.dedent(BLOCKER))
+    conf = tmp_path / "stuck.conf"
+    conf.write_text("[bvs]\nmodulePath = mods\nmodules = c(Counter), +b(Blocker)\n"
+                    f"[b]\nrelease = {tmp_path / 'never'}\n")
+    script = Path(sys.executable).parent / "bvs"
+    cmd, args = (str(script), []) if script.exists() else (sys.executable, ["-m", "bvs.cli.main"])
+    env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(tmp_path))
+    p = pexpect.spawn(cmd, [*args, "run", str(conf)], cwd=str(tmp_path), env=env,
+                      encoding="utf-8", timeout=20, dimensions=(50, 200))
+    try:
+        p.expect_exact("bvs>")
+        p.sendline("run")
+        p.expect_exact("blocking now")
+        time.sleep(0.7)  # stats names a module once it has been in execute() 0.5 s
+        p.sendline("stats")
+        p.expect(r"in execute: b for \d+\.\d s")
+        p.sendline("pause")
+        p.expect(r"pausing; waiting for module b \(in execute for \d+\.\d s\)")
+        p.sendline("quit")
+        p.expect(r"waiting for module b \(in execute for \d+\.\d s\); quit again to abandon it")
+        if second == "quit":
+            p.sendline("quit")
+        else:
+            p.sendintr()
+        p.expect_exact("abandoned module b in execute(); bye")
+        p.expect(r"bvs: \d+ rounds run, quit after module b abandoned in execute\(\) after")
+        p.expect(pexpect.EOF)
+    finally:
+        p.close(force=True)
+    assert p.exitstatus == 1, p.before  # a module that had to be abandoned is a fault
+    assert "Traceback" not in (p.before or "")
