@@ -145,3 +145,44 @@ def test_no_input_this_round_is_noinput(tmp_path):
     feed(rec, "in1")
     assert rec.execute() == bvs.Status.NOINPUT
     rec.teardown()
+
+
+def test_a_write_error_fails_the_next_round(tmp_path):
+    from bvs.record import RecordError
+
+    class Full:
+        path = tmp_path / "full.mcap"
+        chunk_seconds = 1.0
+
+        def write(self, *a):
+            raise OSError(28, "No space left on device")
+
+        def tick(self):
+            pass
+
+        def close(self):
+            pass
+
+    rec = Recorder("rec", file=str(tmp_path / "z.mcap"))
+    rec.setup()
+    rec.queue.close()
+    rec.queue = QueuedWriter(Full())
+    src = feed(rec, "in1")
+    src.send(1, stamp=1)
+    rec.execute()
+    rec.queue._thread.join(5)
+    src.send(2, stamp=2)
+    with pytest.raises(RecordError, match="No space left"):
+        rec.execute()
+
+
+def test_run_ends_non_zero_when_the_recorder_cannot_write(tmp_path, capsys):
+    from bvs.cli.main import main
+
+    (tmp_path / "afile").write_text("x")
+    conf = tmp_path / "bad.conf"
+    conf.write_text("[bvs]\nmodules = c(Counter)\nmodules += rec(Recorder).in1(c.out)\n"
+                    f"[rec]\nfile = {tmp_path / 'afile' / 'x.mcap'}\n[c]\nlimit = 3\n")
+    assert main(["run", str(conf), "--no-shell"]) != 0
+    err = capsys.readouterr().err
+    assert "cannot write" in err and "rec" in err
