@@ -131,3 +131,10 @@ def test_asked_for_video_names(tmp_path):
         "--video: video name '../walk' must be a plain folder name (no path separator)"]
     (problem,) = check(root, videos=["nope"]).problems
     assert problem.endswith("nope: video folder missing (asked for)")
+
+
+def test_broken_video_list_is_reported_even_without_img_folder(tmp_path):
+    layout.videos_path(tmp_path).write_bytes(b"caf\xe9\xff\n")
+    problems = check(tmp_path).problems
+    assert len(problems) == 2
+    assert "no img/ folder" in problems[0] and "not UTF-8" in problems[1]

@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 
 from . import layout
-from .reader import Dataset, DatasetError
+from .reader import Dataset, DatasetError, read_video_list
 
 __all__ = ["CheckReport", "VideoSummary", "check", "png_size", "require"]
 
@@ -121,6 +121,12 @@ def check(root: layout.PathLike, stereo: str | None = None,
         ds = Dataset(root, videos)
     except DatasetError as exc:
         report.problems.append(str(exc))
+        listed = layout.videos_path(root)
+        if listed.is_file():      # report a broken video list too, not only the first fault
+            try:
+                read_video_list(listed)
+            except DatasetError as bad_list:
+                report.problems.append(str(bad_list))
         return report
     from ..stereo import registry  # every matcher needs the right image, like elas
 
