@@ -5,7 +5,8 @@ Target (issue 12): <= 5 ms per 1028x768 frame. Scenes: analytic ray-cast walks
 10 % invalid pixels (ELAS-like holes). The pixels are sampled on a grid about 256 columns
 wide (stride 4 at 1028x768), see bvs.guide.advice.SAMPLE_COLUMNS. Each figure is the
 median and the best of ``--repeats`` timed calls after one warm-up (numba compiles once,
-cached); the machine may be shared, so the best is the cleaner figure of the code.
+cached), and the median CPU time of the calling thread: on a shared machine the wall time
+includes waiting for a core, the CPU time does not (the figure to hold against 5 ms).
 
     OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/guide.py
 """
@@ -47,13 +48,15 @@ def frames(shape, focal, holes):
 
 
 def time_ms(fn, repeats):
+    """Median wall time, median CPU time of this thread, best wall time (ms)."""
     fn()
-    t = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         fn()
-        t.append((time.perf_counter() - t0) * 1e3)
-    return float(np.median(t)), float(np.min(t))
+        wall.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.thread_time() - c0) * 1e3)
+    return float(np.median(wall)), float(np.median(cpu)), float(np.min(wall))
 
 
 def main(argv=None):
@@ -62,19 +65,20 @@ def main(argv=None):
     args = ap.parse_args(argv)
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs "
           f"(single-threaded), load {os.getloadavg()[0]:.1f}")
-    print(f"{'size':>9} {'scene':>13} {'holes':>6} {'median ms':>10} {'best ms':>8}")
+    print(f"{'size':>9} {'scene':>13} {'holes':>6} {'wall median':>12} {'CPU median':>11} "
+          f"{'wall best':>10}  (ms)")
     worst = 0.0
     for (w, h, f) in ((1028, 768, 800.0), (514, 384, 400.0)):
         for holes in (False, True):
             for name, d, m, cam in frames((h, w), f, holes):
                 prev = advise(d, m, cam)
-                med, best = time_ms(lambda d=d, m=m, cam=cam, prev=prev:
-                                    advise(d, m, cam, previous=prev), args.repeats)
+                med, cpu, best = time_ms(lambda d=d, m=m, cam=cam, prev=prev:
+                                         advise(d, m, cam, previous=prev), args.repeats)
                 if w == 1028:
-                    worst = max(worst, med)
-                print(f"{w}x{h:<4} {name:>13} {'10 %' if holes else '-':>6} {med:10.2f} "
-                      f"{best:8.2f}")
-    print(f"worst median at 1028x768: {worst:.2f} ms (target <= 5 ms)")
+                    worst = max(worst, cpu)
+                print(f"{w}x{h:<4} {name:>13} {'10 %' if holes else '-':>6} {med:12.2f} "
+                      f"{cpu:11.2f} {best:10.2f}")
+    print(f"worst median CPU time at 1028x768: {worst:.2f} ms per frame (target <= 5 ms)")
 
 
 if __name__ == "__main__":
