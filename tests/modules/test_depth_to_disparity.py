@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import bvs
+from bvs.errors import ModuleConfigError
 from bvs.modules.DepthToDisparity import DepthToDisparity, depth_to_disparity
 from bvs.testing import feed, listen
 from bvs.testing.scenes import ground_plane
@@ -40,5 +41,5 @@ def test_module_sends_disparity_with_the_depth_stamp():
 
 
 def test_focal_length_is_required():
-    with pytest.raises(bvs.ConfigError, match="focalLength"):
+    with pytest.raises(ModuleConfigError, match="option focalLength: must be > 0"):
         DepthToDisparity("d2d").setup()

@@ -12,6 +12,7 @@ import pytest
 from mcap.writer import Writer
 
 import bvs
+from bvs.errors import ModuleConfigError
 from bvs.modules.Player import Player
 from bvs.record import Bag, BagWriter
 from bvs.record.player import Pacer
@@ -78,6 +79,15 @@ def test_replay_is_bit_identical_to_the_live_run(tmp_path):
         assert x.topic == y.topic and x.log_time == y.log_time     # stamps restored, passed on
         assert x.value.dtype == y.value.dtype and x.value.tobytes() == y.value.tobytes()
     assert len({r.value.tobytes() for r in got if r.topic == "sv/outL"}) > 1
+    # StereoCV and GroundDetector passed the camera's stamp on, round by round
+    cams = [r.log_time for r in a if r.topic == "cam/outL"]
+    assert [r.log_time for r in want if r.topic == "ground/outMask"] == cams
+    assert cams == [T0 + r * 66_666_667 for r in range(6)]
+
+
+def test_a_missing_file_names_the_option(tmp_path):
+    with pytest.raises(ModuleConfigError, match="module 'player', option file: .*no such"):
+        Player("player", file=str(tmp_path / "nope.mcap"))
 
 
 def _frames_file(tmp_path, n=8):
@@ -122,7 +132,8 @@ def test_channels_pick_and_order_the_outputs(tmp_path):
     assert p.topics == ["count", "cam/outL"] and len(sinks) == 2
     (c, _), (a, _) = _emit(p, sinks)
     assert c == {"i": 0} and a[0][0] == 0
-    with pytest.raises(bvs.ConfigError, match="no channel 'nope'.*channels: cam/outL"):
+    with pytest.raises(ModuleConfigError, match="option channels: .*no channel 'nope'.*"
+                       "channels: cam/outL"):
         Player("player", file=str(_frames_file(tmp_path)), channels=["nope"]).setup()
 
 
@@ -181,7 +192,7 @@ def test_paced_mode_and_rate_change(tmp_path, monkeypatch):
     assert waits == [T0, T0 + 100_000_000]
     p.rate(0.5)
     assert p.pacer.rate == 0.5 and p.rateFactor == 0.5
-    with pytest.raises(bvs.ConfigError, match="rate"):
+    with pytest.raises(ModuleConfigError, match="option rate"):
         p.rate(0)
 
 

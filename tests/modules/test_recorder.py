@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import bvs
+from bvs.errors import ModuleConfigError
 from bvs.modules.Recorder import Recorder
 from bvs.record import Bag, QueuedWriter
 from bvs.testing import feed
@@ -97,7 +98,7 @@ def test_split_option(tmp_path):
 
 
 def test_empty_file_option_is_refused():
-    with pytest.raises(bvs.ConfigError, match="option file is empty"):
+    with pytest.raises(ModuleConfigError, match="module 'rec', option file: empty"):
         Recorder("rec").setup()
 
 

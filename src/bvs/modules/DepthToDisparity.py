@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 import bvs
+from bvs.errors import ModuleConfigError
 
 
 def depth_to_disparity(depth: np.ndarray, focal_length: float, baseline: float,
@@ -41,8 +42,8 @@ class DepthToDisparity(bvs.Module):
 
     def setup(self) -> None:
         if self.focalLength <= 0:
-            raise bvs.ConfigError(f"module {self.id!r}: option focalLength must be > 0 "
-                                  "(the depth camera's focal length in pixels)")
+            raise ModuleConfigError(self.id, "focalLength", "must be > 0 (the depth camera's "
+                                    "focal length in pixels)")
 
     def execute(self) -> bvs.Status:
         depth = self.inDepth.receive()

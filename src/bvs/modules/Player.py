@@ -13,6 +13,7 @@ next round on.
 from __future__ import annotations
 
 import bvs
+from bvs.errors import ModuleConfigError
 from bvs.record import Bag, BagError
 from bvs.record.player import Pacer, Timeline
 
@@ -50,13 +51,15 @@ class Player(bvs.Module):
     def _open(self) -> Timeline:
         if self.timeline is None:
             if not self.file:
-                raise bvs.ConfigError(f"module {self.id!r}: option file is empty; name the "
-                                      "MCAP file to replay")
+                raise ModuleConfigError(self.id, "file", "empty; name the MCAP file to replay")
             try:
                 self.bag = Bag(self.file)
+            except (BagError, OSError) as exc:
+                raise ModuleConfigError(self.id, "file", str(exc)) from None
+            try:
                 self.timeline = Timeline(self.bag, self.channels, self.start, self.end)
             except BagError as exc:
-                raise bvs.ConfigError(f"module {self.id!r}: option file: {exc}") from None
+                raise ModuleConfigError(self.id, "channels", str(exc)) from None
         return self.timeline
 
     def setup(self) -> None:
@@ -106,7 +109,7 @@ class Player(bvs.Module):
     def rate(self, factor: float) -> None:
         """Paced mode's speed factor (2: twice as fast)."""
         if not factor > 0:
-            raise bvs.ConfigError(f"module {self.id!r}: rate {factor} must be > 0")
+            raise ModuleConfigError(self.id, "rate", f"{factor} must be > 0")
         self.rateFactor = float(factor)
         self.pacer.rate = self.rateFactor
         self.pacer.reset()

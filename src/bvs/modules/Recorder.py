@@ -12,7 +12,8 @@ first drop, then every 100, and a summary at teardown).
 from __future__ import annotations
 
 import bvs
-from bvs.record.writer import COMPRESSIONS, IMAGE_ENCODINGS, BagWriter, QueuedWriter
+from bvs.errors import ModuleConfigError
+from bvs.record.writer import COMPRESSIONS, IMAGE_ENCODINGS, BagWriter, QueuedWriter, RecordError
 
 
 class Recorder(bvs.Module):
@@ -48,11 +49,13 @@ class Recorder(bvs.Module):
 
     def setup(self) -> None:
         if not self.file:
-            raise bvs.ConfigError(f"module {self.id!r}: option file is empty; name the MCAP "
-                                  "file to write")
-        writer = BagWriter(self.file, self.compression, self.chunkSize, self.chunkDuration,
-                           self.splitSize, self.splitDuration, self.imageEncoding,
-                           self.quality)
+            raise ModuleConfigError(self.id, "file", "empty; name the MCAP file to write")
+        try:
+            writer = BagWriter(self.file, self.compression, self.chunkSize, self.chunkDuration,
+                               self.splitSize, self.splitDuration, self.imageEncoding,
+                               self.quality)
+        except RecordError as exc:
+            raise ModuleConfigError(self.id, "file", str(exc)) from None
         self.queue = QueuedWriter(writer, self.queueSize)
 
     def topic(self, port: bvs.connector.InputPort) -> str:
