@@ -16,6 +16,11 @@ def register(subparsers) -> None:
         "plots/roc_pr_grid.png and examples/ to OUTDIR.")
     p.add_argument("dataset", metavar="DATASET",
                    help="dataset folder in the thesis layout (see docs/eval.md)")
+    from ..eval.sources import sources
+    from ..ground import PARAMETERS as GROUND
+    from ..stereo import registry
+
+    elas = registry.get("elas")
     p.add_argument("--stereo", choices=sources(), default="elas", metavar="SOURCE",
                    help=f"disparity source: a matcher ({', '.join(registry.names())}; ELAS "
                    f"with its default preset {elas.default_preset}, as bvs stereo and the "
