@@ -150,6 +150,10 @@ class Control:
         self._round_start = 0.0
         self.on_unload: Callable[[ModuleHandle, str], None] | None = None
         self._retired: list[threading.Thread] = []
+        #: Called between rounds right after the cross-pool commit, with no pool running:
+        #: how :class:`bvs.tap.Tap` observers read committed values. Change it only from a
+        #: command (:meth:`submit`); a callable must be quick and must not raise.
+        self.observers: list[Callable[[], None]] = []
 
     # -- state ----------------------------------------------------------------
 
@@ -222,7 +226,9 @@ class Control:
     def in_execute(self, min_s: float = 0.0) -> list[tuple[str, float]]:
         """``(module id, seconds)`` of the modules now in execute(), longest first."""
         now = time.perf_counter()
-        found = [(h.spec.id, s) for h in self.handles()
+        # Snapshots: called from other threads while the barrier action may change pools.
+        handles = [h for p in list(self.pools.values()) for h in list(p.modules)]
+        found = [(h.spec.id, s) for h in handles
                  if (s := h.in_execute_s(now)) is not None and s >= min_s]
         return sorted(found, key=lambda x: -x[1])
 
@@ -263,6 +269,9 @@ class Control:
                 account(h, ts)
                 self._on_exception(h)
                 continue
+            except BaseException:  # KeyboardInterrupt: not the module's fault, and it has
+                h.started = 0.0    # left execute() all the same
+                raise
             h.started = 0.0
             ms = account(h, ts)
             if h.max_ms and ms > h.max_ms:
@@ -370,6 +379,8 @@ class Control:
         """Barrier action: everything that happens between two rounds."""
         try:
             self._commit_cross_pool_outputs()
+            for observe in self.observers:
+                observe()
             self._close_round()
             changed = self._unload_finished()
             changed = self._apply_commands() or changed
