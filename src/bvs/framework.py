@@ -501,3 +501,25 @@ class BVS:
                         "pool": h.pool, "inputs": conns,
                         "outputs": {n: len(p.readers) for n, p in h.instance.outputs.items()}})
         return out
+
+    # -- observing (bvs.tap) ----------------------------------------------------
+
+    def tap(self, module_id: str, output: str) -> Any:
+        """An observer of one output's committed values: ``latest()`` -> ``(round, value)``,
+        ``wait_next(timeout)``, ``close()``. See :class:`bvs.tap.Tap`; it never changes
+        the data flow and is attached and removed between rounds."""
+        from .tap import Tap
+
+        return Tap(self, module_id, output)
+
+    def system_description(self) -> dict[str, Any]:
+        """Graph, pools, options (types, docs, values) and statistics as JSON-able data
+        (see :func:`bvs.tap.describe_system`); safe to call while rounds run."""
+        from .tap import describe_system
+
+        return describe_system(self)
+
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`quit` has run."""
+        return self._closed
