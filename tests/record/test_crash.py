@@ -130,3 +130,32 @@ def test_not_an_mcap_file(tmp_path):
     p.write_bytes(b"hello world")
     with pytest.raises(BagError, match="not an MCAP file"):
         Bag(p)
+
+
+def test_sigkill_of_bvs_run_with_a_recorder(tmp_path):
+    """The whole path: `bvs run` with a Recorder (queue, writer thread) killed mid-run."""
+    rng = random.Random(5)
+    conf = tmp_path / "rec.conf"
+    for k in range(2):
+        out = tmp_path / f"run{k}.mcap"
+        conf.write_text("[bvs]\nmodules = c(Counter)\nmodules += rec(Recorder).in1(c.out)\n"
+                        f"[rec]\nfile = {out}\nchunkDuration = 0.05\nqueueSize = 100000\n")
+        child = subprocess.Popen([sys.executable, "-m", "bvs.cli.main", "run", str(conf),
+                                  "--no-shell"], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.monotonic() + 60
+            while not (out.exists() and out.stat().st_size > 2000):
+                assert child.poll() is None and time.monotonic() < deadline
+                time.sleep(0.02)
+            time.sleep(rng.uniform(0.05, 0.5))
+            os.kill(child.pid, signal.SIGKILL)
+        finally:
+            child.kill()
+            child.wait(10)
+        with Bag(out) as bag:
+            values = [r.value for r in bag]
+            assert bag.topics() == ["c/out"] and not bag.info[0].complete
+            assert len(values) > 0 and values == list(range(len(values)))
+            seqs = [r.sequence for r in bag]
+            assert seqs == list(range(1, len(values) + 1))
