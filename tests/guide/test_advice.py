@@ -210,3 +210,21 @@ def test_full_size_frame_and_bad_arguments():
         advise(r.disparity, r.accessible, r.camera, corridor_width=0)
     with pytest.raises(BVSError, match="2-D"):
         advise(r.disparity[None], r.accessible, r.camera)
+
+
+def test_overhang_and_kerb_are_obstacles_a_flat_patch_is_not():
+    def ahead(box, flat_is_ground=False):
+        r = gs.render_scene(gs.GuideScene(boxes=(box,), pitch_deg=20.0))
+        # the mask of a detector that sees the ground under the sign (every ground pixel),
+        # and a 4 cm mat as ground too
+        mask = r.disparity > 0 if flat_is_ground else r.ground
+        return advise(r.disparity, mask, r.camera)
+
+    sign = ahead(gs.Box(-1.0, 1.0, 3.0, 3.1, top=2.3, bottom=1.6))     # at head height
+    assert sign.free_distance_m == pytest.approx(3.0, rel=0.1)
+    kerb = ahead(gs.Box(-3.0, 3.0, 4.0, 4.3, top=0.15))
+    assert kerb.free_distance_m == pytest.approx(4.0, rel=0.1)
+    mat = ahead(gs.Box(-1.0, 1.0, 4.0, 5.0, top=0.04), True)            # 4 cm: walk over it
+    assert mat.free_distance_m == 10.0
+    high = ahead(gs.Box(-1.0, 1.0, 3.0, 3.1, top=3.5, bottom=2.5))      # above the head
+    assert high.free_distance_m == 10.0

@@ -120,7 +120,32 @@ class Plane:
 
 @dataclass(frozen=True, eq=False)
 class Advice:
-    """What the guidance tells the user about one frame (see the module docstring)."""
+    """What the guidance tells the user about one frame (see the module docstring).
+
+    Attributes
+    ----------
+    free_distance_m : float
+        How far the user can walk straight ahead inside the corridor (smoothed).
+    heading_deg : float
+        Direction of the best free corridor, 0 = straight ahead, positive = right (smoothed).
+    blocked : bool
+        ``free_distance_m < stop_distance`` (with hysteresis when ``previous`` was given).
+    obstacles : tuple of (bearing_deg, distance_m, width_m)
+        The nearest obstacles, nearest first (this frame, not smoothed).
+    plane : Plane or None
+        The ground plane used; ``plane_source`` says whether it was fitted to this frame,
+        taken from the previous advice, or missing (``"fit"``, ``"previous"``, ``"none"``).
+    headings_deg, reach_m : ndarray
+        The corridors' headings and their reach in this frame (read-only).
+    raw_free_distance_m, raw_heading_deg : float
+        This frame's values before smoothing.
+    target_heading_deg : float
+        The heading the smoothed ``heading_deg`` moves toward (after the hysteresis).
+    corridor_width, stop_distance, max_range : float
+        The parameters the advice was computed with.
+    frame : int
+        0 for an advice without ``previous``, else ``previous.frame + 1``.
+    """
 
     free_distance_m: float
     heading_deg: float
