@@ -164,5 +164,13 @@ def test_cli_supersample_option(tmp_path, capsys):
     gt = [k for k in one if k.startswith("meta/")]
     assert gt and all(one[k] == api2[k] for k in gt)  # ground truth is the same
     capsys.readouterr()
-    assert main(["sim", str(tmp_path / "bad"), *args, "--supersample", "0"]) == 2
+    assert _exit_code(["sim", str(tmp_path / "bad"), *args, "--supersample", "0"]) == 2
     assert "--supersample" in capsys.readouterr().err
+
+
+def _exit_code(argv):
+    """The exit status, whether main returns it or argparse exits with it (a type check)."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code
