@@ -470,7 +470,7 @@ class BVS:
         self._closed = True
         self.control.pause()
         self.wait(0.5 if abandon else None)
-        stuck = dict(self.control.in_execute()) if abandon and self.running else {}
+        stuck = dict(self.control.in_execute()) if abandon else {}
         if stuck:
             self.control.ended_by = "quit"  # the run never reached a barrier to end at
         self.control.terminate(abandon=bool(stuck))

@@ -380,3 +380,39 @@ def test_sigterm_summary_names_the_signal(tmp_path):
             proc.kill()
     assert proc.returncode == 0, err
     assert _summary(err).endswith("rounds run, stopped by SIGTERM")
+
+
+def test_second_sigterm_abandons_a_module_stuck_in_execute(tmp_path):
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
+    (mods / "Stuck.py").write_text(
+        "import time\nimport bvs\n\nclass Stuck(bvs.Module):\n"
+        "    def execute(self):\n"
+        "        if self.info.round == 5:\n"
+        "            print('stuck now', flush=True)\n"
+        "            time.sleep(3600)\n")
+    out_file = tmp_path / "w.txt"
+    conf = tmp_path / "s.conf"
+    conf.write_text(f"[bvs]\nmodulePath = mods\nmodules = w(Worker), +st(Stuck)\n"
+                    f"[w]\npath = {out_file}\n")
+    proc = subprocess.Popen([*bvs_command(), "run", str(conf), "--no-shell"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "worker running"
+        assert proc.stdout.readline().strip() == "stuck now"
+        proc.send_signal(signal.SIGTERM)
+        for _ in range(50):  # log lines may come first
+            line = proc.stderr.readline()
+            if not line or "stopping after this round" in line:
+                break
+        assert line.strip() == "bvs: SIGTERM: stopping after this round"
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "SIGTERM again: not waiting for the round to end" in err
+    assert "module st abandoned in execute() after" in _summary(err)
+    assert out_file.read_text().splitlines()[-1] == "closed"  # the rest was torn down
