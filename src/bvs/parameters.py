@@ -11,6 +11,7 @@ mean in a config file. Cores then receive typed values only.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -54,6 +55,27 @@ class Param:
     def option_name(self) -> str:
         """The module option spelling: the alias when there is one."""
         return self.alias or self.name
+
+    def typed(self, value: Any, what: str = "") -> Any:
+        """``value`` checked as a typed value of this parameter, for cores: text and
+        other types are refused (a TypeError), ints pass for floats.
+
+        Examples
+        --------
+        >>> Param("beta", float, 0.02).typed(1)
+        1.0
+        """
+        ok = (isinstance(value, bool) if self.type is bool
+              else isinstance(value, numbers.Integral) and not isinstance(value, bool)
+              if self.type is int
+              else isinstance(value, numbers.Real) and not isinstance(value, bool)
+              if self.type is float else isinstance(value, self.type))
+        if not ok:
+            name = getattr(self.type, "__name__", str(self.type))
+            article = "an" if name[:1] in "aeiou" else "a"
+            raise TypeError(f"{what or self.name}: expected {article} {name}, got {value!r} "
+                            f"({type(value).__name__}); text is converted where it is read")
+        return float(value) if self.type is float else value
 
     def convert(self, raw: Value | Any, what: str) -> Any:
         """Convert config text (or a Python value) to the declared type and check bounds."""

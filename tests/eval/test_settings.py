@@ -141,3 +141,15 @@ def test_eval_warns_when_num_disparities_is_too_small(tmp_path, caplog):
     beval.evaluate(tmp_path / "ds", None, stereo="sgbm", progress=False,
                    stereo_params={"numDisparities": 64})
     assert "numDisparities" not in caplog.text
+
+
+def test_evaluate_takes_typed_values_only(tmp_path):
+    from bvs import eval as beval
+
+    ds = make_dataset(tmp_path / "ds")
+    with pytest.raises(TypeError, match="block_size: expected an int, got '16'"):
+        beval.evaluate(ds, None, stereo="gt", block_size="16", progress=False)
+    with pytest.raises(TypeError, match="min_valid_fraction"):
+        beval.evaluate(ds, None, stereo="gt", min_valid_fraction="0.5", progress=False)
+    res = beval.evaluate(ds, None, stereo="gt", block_size=np.int64(16), progress=False)
+    assert res["config"]["block_size"] == 16

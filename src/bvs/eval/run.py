@@ -155,9 +155,13 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     if stereo not in sources():
         raise DatasetError(f"unknown stereo source {stereo!r}; one of {', '.join(sources())}")
     max_deviation = ground.max_deviation(max_deviation, max_deviation_degrees)
-    settings = Settings(stereo=stereo, block_size=int(block_size),
-                        max_deviation=float(max_deviation),
-                        min_valid_fraction=float(min_valid_fraction),
+    g = {p.name: p for p in ground.PARAMETERS}      # typed values only: text is parsed
+    settings = Settings(stereo=stereo,                # by parse_settings / the CLI
+                        block_size=g["block_size"].typed(block_size, "block_size"),
+                        max_deviation=g["max_deviation"].typed(max_deviation,
+                                                               "max_deviation"),
+                        min_valid_fraction=g["min_valid_fraction"].typed(
+                            min_valid_fraction, "min_valid_fraction"),
                         stereo_params=dict(stereo_params or {}))
     if settings.block_size < 2:
         raise DatasetError(f"ground.block_size must be >= 2, got {block_size}")
