@@ -159,3 +159,24 @@ def test_sigkill_of_bvs_run_with_a_recorder(tmp_path):
             assert len(values) > 0 and values == list(range(len(values)))
             seqs = [r.sequence for r in bag]
             assert seqs == list(range(1, len(values) + 1))
+
+
+def test_files_without_chunks_or_message_indexes(tmp_path):
+    """Other writers may write no chunks, or chunks without message indexes."""
+    from mcap.writer import IndexType, Writer
+
+    for name, kw in (("flat", {"use_chunking": False}), ("noindex", {"index_types":
+                                                                     IndexType.NONE})):
+        path = tmp_path / f"{name}.mcap"
+        with open(path, "wb") as f:
+            w = Writer(f, chunk_size=200, **kw)
+            w.start()
+            sid = w.register_schema("bvs.Value", "jsonschema", b"{}")
+            cid = w.register_channel("x", "json", sid)
+            for i in range(20):
+                w.add_message(cid, log_time=i, publish_time=i, data=b'{"i": %d}' % i,
+                              sequence=i)
+            w.finish()
+        with Bag(path) as bag:
+            assert [r.value["i"] for r in bag] == list(range(20)), name
+            assert [bag.read(i).value["i"] for i in (19, 3)] == [19, 3]

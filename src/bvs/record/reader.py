@@ -48,7 +48,7 @@ class Entry(NamedTuple):
     channel: int     # global channel number (index into Bag.channels)
     log_time: int
     file: int
-    chunk: int       # file offset of the chunk record
+    chunk: int       # file offset of the chunk record (-1: a message outside chunks)
     offset: int      # offset of the message record in the uncompressed chunk
 
 
@@ -183,8 +183,8 @@ class Bag:
             summary = SeekingReader(f).get_summary()
         except (McapError, EOFError, ValueError, struct.error, OSError):
             summary = None
+        info.complete = summary is not None
         if summary is not None and summary.chunk_indexes:
-            info.complete = True
             self._index_from_summary(fi, summary, info)
         else:
             self._index_by_scan(fi, f, size, info)
@@ -208,6 +208,12 @@ class Bag:
                     g = gmap[rec.channel_id]
                     found.extend((off, g, t) for t, off in rec.records)
                 pos += _HEAD.size + length
+            if not found and not ci.message_index_offsets:
+                # a writer that wrote no message indexes: walk the chunk itself
+                schemas = dict(summary.schemas)
+                channels = dict(gmap)
+                found = self._walk_chunk(fi, self._chunk(fi, ci.chunk_start_offset),
+                                         schemas, channels)
             found.sort()
             self._add(fi, ci.chunk_start_offset, found, info)
 
@@ -239,6 +245,11 @@ class Bag:
                 elif op == Opcode.CHANNEL:
                     c = Channel.read(ReadDataStream(io.BytesIO(body)))
                     channels[c.id] = self._global_channel(fi, c, schemas.get(c.schema_id))
+                elif op == Opcode.MESSAGE:        # an unchunked file: messages at top level
+                    cid, _, log_time = struct.unpack_from("<HIQ", body, 0)
+                    if cid not in channels:
+                        raise BagError(f"message on unknown channel {cid}")
+                    self._add(fi, -1, [(pos, channels[cid], log_time)], info)
                 elif op == Opcode.DATA_END:   # the data is whole; only the summary is cut
                     pos = size
                     break
@@ -317,7 +328,14 @@ class Bag:
     def raw(self, i: int) -> Message:
         """The MCAP message record of entry ``i`` (undecoded)."""
         e = self.entries[i]
-        data = self._chunk(e.file, e.chunk)
+        if e.chunk < 0:                     # a top-level message record (unchunked file)
+            f = self._stream(e.file)
+            f.seek(e.offset)
+            head = f.read(_HEAD.size)
+            _, length = _HEAD.unpack(head)
+            data, e = head + f.read(length), e._replace(offset=0)
+        else:
+            data = self._chunk(e.file, e.chunk)
         _, length = _HEAD.unpack_from(data, e.offset)
         start = e.offset + _HEAD.size
         return Message.read(ReadDataStream(io.BytesIO(data[start:start + length])), length)
