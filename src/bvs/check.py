@@ -241,6 +241,11 @@ def check_config(config: str | os.PathLike[str] | Config,
         spec_errors: list[ConfigError] = []
         specs = specs_from_config(cfg, spec_errors)
         problems.extend(_error(str(e)) for e in spec_errors)
+        if not specs and not spec_errors:
+            entry = cfg.entry(SYSTEM_SECTION, "modules")
+            where = entry.where if entry else (cfg.files[0] if cfg.files else "<config>")
+            problems.append(_error(f"{where}: [bvs] modules declares no modules: nothing "
+                                   "to run"))
         instances = _build(cfg, specs, problems)
         type_check = _setting(cfg, "connectorTypeMatching", True)
         ids = {s.id for s in specs}
@@ -308,6 +313,7 @@ def _build(cfg: Config, specs: list[ModuleSpec], problems: list[Problem]) -> dic
                     bad = True
             if bad:
                 continue
+            mark = len(problems)
             try:
                 instances[spec.id] = cls(spec.id, config=cfg, section=spec.config, info=info)
             except BVSError as exc:
@@ -315,4 +321,17 @@ def _build(cfg: Config, specs: list[ModuleSpec], problems: list[Problem]) -> dic
             except (Exception, SystemExit) as exc:
                 problems.append(_error(f"{where} ({spec.library}): constructor failed: "
                                        f"{type(exc).__name__}: {exc}"))
+        _unknown_overrides_are_errors(problems, mark, section)
     return instances
+
+
+def _unknown_overrides_are_errors(problems: list[Problem], start: int,
+                                  section: Mapping[str, Any]) -> None:
+    """An unknown option a file names is a warning; one given with ``--set`` (an entry
+    without a line) is a command-line mistake, so an error, as the shell's ``set`` is."""
+    overrides = [e.where for e in section.values() if not e.line]
+    for i in range(start, len(problems)):
+        p = problems[i]
+        if p.severity == "warning" and any(
+                p.message.startswith(f"{w}: unknown option ") for w in overrides):
+            problems[i] = _error(p.message)

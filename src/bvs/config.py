@@ -341,8 +341,9 @@ class Config:
             chain = " -> ".join([*_stack, resolved])
             raise ConfigError(f"{_where or path}: source loop: {chain}")
         if len(_stack) >= MAX_INCLUDE_DEPTH:
-            raise ConfigError(f"{prefix}source nested deeper than {MAX_INCLUDE_DEPTH} levels "
-                              f"({_stack[0]} -> ... -> {_stack[-1]} -> {resolved})")
+            raise ConfigError(f"{prefix}includes (source) nested deeper than "
+                              f"{MAX_INCLUDE_DEPTH} levels ({_stack[0]} -> ... -> {_stack[-1]} "
+                              f"-> {resolved})")
         try:
             text = Path(path).read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError, ValueError) as exc:

@@ -134,3 +134,22 @@ def test_other_commands_refuse_negative_counts(capsys, argv, what):
         main(argv)
     assert exc.value.code == 2
     assert what in capsys.readouterr().err
+
+
+def test_run_refuses_set_on_an_unknown_option_and_a_system_without_modules(tmp_path, capsys):
+    conf = write_conf(tmp_path, "modules = src(Src)\n[src]\nlimit = 2\n")
+    assert main(["run", str(conf), "--no-shell", "--set", "src.limmit=3"]) == 2
+    err = capsys.readouterr().err
+    assert ("bvs run: error: --set src.limmit=3: unknown option 'limmit' in section [src] for "
+            "module src (Src)") in err
+    assert err.splitlines()[0].endswith("did you mean 'limit'?")
+    empty = tmp_path / "e.conf"
+    empty.write_text("[bvs]\nlogStatistics = off\n", encoding="utf-8")
+    assert main(["run", str(empty), "--no-shell"]) == 2
+    assert (f"bvs run: error: {empty}: [bvs] modules declares no modules: nothing to run"
+            in capsys.readouterr().err)
+    # in a file, an unknown option stays a warning
+    assert main(["config", str(write_conf(tmp_path, "modules = src(Src)\n[src]\nlimmit = 3\n")),
+                 "--check"]) == 1
+    assert capsys.readouterr().out.startswith(f"warning: {tmp_path / 'sys.conf'}:6: unknown "
+                                              "option 'limmit'")

@@ -412,8 +412,8 @@ def test_deeper_includes_are_a_clear_error(tmp_path, n):
         Config.from_file(_chain(tmp_path, n))
     msg = str(exc.value)
     last = MAX_INCLUDE_DEPTH - 1
-    assert msg.startswith(f"{tmp_path / f'c{last}.conf'}:3: source nested deeper than "
-                          f"{MAX_INCLUDE_DEPTH} levels (")
+    assert msg.startswith(f"{tmp_path / f'c{last}.conf'}:3: includes (source) nested deeper "
+                          f"than {MAX_INCLUDE_DEPTH} levels (")
     assert msg.endswith(f"c{MAX_INCLUDE_DEPTH}.conf)")
     assert MAX_INCLUDE_DEPTH == 64
 
@@ -421,7 +421,7 @@ def test_deeper_includes_are_a_clear_error(tmp_path, n):
 def test_cli_deep_includes_exit_2_without_traceback(tmp_path, capsys):
     assert main(["config", str(_chain(tmp_path, 200)), "--json"]) == 2
     err = capsys.readouterr().err
-    assert "nested deeper than 64 levels" in err and "Traceback" not in err
+    assert "includes (source) nested deeper than 64 levels" in err and "Traceback" not in err
 
 
 # -- tolerant parsing (bvs config --check) ----------------------------------------------------
