@@ -362,8 +362,9 @@ class BVS:
                     h.rebind()  # e.g. a new maxExecuteTime
                     changed.append(h.spec.id)
             if not changed:
-                log.warning("set %s: no loaded module uses section [%s]; stored in the config",
-                            assignment, section)
+                log.warning("set %s: no loaded module uses section [%s]; stored in the config"
+                            "%s", assignment, section, did_you_mean(
+                                section, [h.instance.section for h in self.modules.values()]))
             return changed
 
         return self._command(do, f"set {assignment}")

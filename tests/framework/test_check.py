@@ -227,3 +227,10 @@ def test_logger_keys_naming_nothing_are_warned(tmp_path, caplog):
     found = [m for m in messages(caplog) if "[logger]" in m]
     assert found == [f"{tmp_path / 'sys.conf'}:9: [logger] 'scr' names no module and no bvs "
                      "logger; module ids: src; did you mean 'src'?"]
+
+
+def test_runtime_set_on_an_unknown_section_suggests(tmp_path, caplog):
+    with system(tmp_path, "modules = src(Src)\n") as s, caplog.at_level(logging.WARNING):
+        assert s.set_option("scr.limit=3") == []
+    assert ("set scr.limit=3: no loaded module uses section [scr]; stored in the config; did "
+            "you mean 'src'?") in messages(caplog)
