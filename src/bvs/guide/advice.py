@@ -17,6 +17,10 @@ The geometry (camera frame: x right, y down, z forward):
 4. **Classes.** Accessible pixels are *walkable*; other pixels between
    ``OBSTACLE_MIN_HEIGHT`` and ``OBSTACLE_MAX_HEIGHT`` above the ground are *obstacles*
    (a kerb counts, a ceiling does not); the rest of the low pixels is *other ground*.
+   The pixels are sampled on a grid about ``SAMPLE_COLUMNS`` = 256 columns wide (stride
+   4 at 1028x768); nearer than ``THIN_HALF_M`` = 5 m every second sample is kept
+   (checkerboard), nearer than ``THIN_QUARTER_M`` = 2.5 m every fourth: the near ground
+   is still sampled every few centimetres.
 5. **Corridors.** For each heading ``θ`` in ``[-45°, 45°]`` (step ``HEADING_STEP_DEG``,
    positive = right) the corridor of ``corridor_width`` along ``θ`` is cut into distance
    bins growing by ``BIN_RATIO``. Its *reach* ends at the first bin with
@@ -71,6 +75,8 @@ BIN_RATIO = 1.05              # each distance bin 5 % longer than the one before
 GAP_BINS = 2                  # bins in a row with nothing seen end the ground
 MIN_POINTS = 3                # sampled points a bin needs to count (noise rejection)
 DISPARITY_MARGIN_PX = 0.25    # obstacles are put this much disparity nearer (matcher error)
+THIN_HALF_M = 5.0             # nearer than this, every second sample point (checkerboard)
+THIN_QUARTER_M = 2.5          # nearer than this, every fourth
 OBSTACLE_MIN_HEIGHT = 0.10    # m above the ground: kerbs and boxes are obstacles
 OBSTACLE_MAX_HEIGHT = 2.0     # m: up to head height (a sign at 1.9 m is one)
 OBSTACLE_BIN_DEG = 2.0
@@ -205,6 +211,21 @@ def _plane_sums(disp, mask, stride, off, cx, cy, a, b, c, max_res):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def _atan2_fast(y, x):
+    # atan2 for x > 0 to within 0.0015 rad (a rational approximation, odd in y)
+    if x <= 0.0:
+        return math.atan2(y, x)
+    ay = abs(y)
+    if ay <= x:
+        t = ay / x
+        a = t * (0.7853981634 + 0.2447 * (1.0 - t) + 0.0663 * t * (1.0 - t))
+    else:
+        t = x / ay
+        a = 1.5707963268 - t * (0.7853981634 + 0.2447 * (1.0 - t) + 0.0663 * t * (1.0 - t))
+    return a if y >= 0.0 else -a
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def _accumulate(disp, mask, stride, off, f, B, cx, cy, g, h, fwd, right, theta, half_width,
                 max_range, lut, nbins, hmin, hmax, ang_step, nang, disp_margin):
     K = theta.shape[0]
@@ -218,11 +239,22 @@ def _accumulate(disp, mask, stride, off, f, B, cx, cy, g, h, fwd, right, theta, 
     dth = theta[1] - theta[0] if K > 1 else 1.0
     lut_scale = lut.shape[0] / max_range
     rows, cols = disp.shape
+    d_half = f * B / THIN_HALF_M          # disparities nearer than these depths are thinned
+    d_quarter = f * B / THIN_QUARTER_M
+    iv = -1
     for v in range(off, rows, stride):
+        iv += 1
         vv = (v - cy) / f
+        iu = -1
         for u in range(off, cols, stride):
+            iu += 1
             d = disp[v, u]
             if not (d > 0.0 and d < 1e6):
+                continue
+            # near pixels are far denser than the bins need: keep 1 in 2 (checkerboard)
+            # below THIN_HALF_M and 1 in 4 below THIN_QUARTER_M (MIN_POINTS counts the
+            # points kept, so the noise rejection stays as strict)
+            if d > d_half and ((iu & 1) | (iv & 1) if d > d_quarter else (iu + iv) & 1):
                 continue
             Z = f * B / d
             X = (u - cx) / f * Z
@@ -245,7 +277,7 @@ def _accumulate(disp, mask, stride, off, f, B, cx, cy, g, h, fwd, right, theta, 
             margin = Z * Z / (f * B) * disp_margin
             if rho >= max_range * 1.5:
                 continue
-            phi = math.atan2(xl, zf)
+            phi = _atan2_fast(xl, zf)
             if cls == 1 and rho < max_range:
                 a = int((phi + 0.5 * math.pi) / ang_step)
                 if 0 <= a < nang:
@@ -259,8 +291,9 @@ def _accumulate(disp, mask, stride, off, f, B, cx, cy, g, h, fwd, right, theta, 
             else:
                 x = half_width / rho     # asin(x) <= x·(1 + x²/4) for x <= 0.7
                 spread = x * (1.0 + 0.25 * x * x) if x <= 0.7 else math.asin(x)
-                klo = max(0, int(math.ceil((phi - spread - th0) / dth)))
-                khi = min(K - 1, int(math.floor((phi + spread - th0) / dth)))
+                # one heading more on each side: _atan2_fast is off by up to 0.0015 rad
+                klo = max(0, int(math.ceil((phi - spread - th0) / dth)) - 1)
+                khi = min(K - 1, int(math.floor((phi + spread - th0) / dth)) + 1)
             for k in range(klo, khi + 1):
                 s = xl * sin_t[k] + zf * cos_t[k]          # along the corridor
                 if s <= 0.0 or s >= max_range:
