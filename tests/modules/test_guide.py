@@ -135,3 +135,17 @@ pngDirectory = "{out / 'haptic'}"
     last = decode_frame(lines[-1])
     assert last.stop and int(np.argmax(last.intensities)) == 0
     assert len(list((out / "haptic").glob("haptic_*.png"))) == 12
+
+
+def test_guide_passes_the_frame_stamp_on(tmp_path):
+    r = gs.render_scene(gs.flat(shape=SHAPE, focal=FOCAL, pitch_deg=25.0))
+    g = Guide("guide", calibrationFile=str(calib_file(tmp_path / "c.yml")))
+    src = feed(g, "inDisparity")
+    mask = feed(g, "inMask")
+    vis = listen(g, "out1")
+    mask.send(r.accessible, stamp=1_000)
+    src.send(r.disparity, stamp=123_456_789)
+    g.execute()
+    assert g.outAdvice.stamp == 123_456_789
+    vis.receive()
+    assert vis.stamp == 123_456_789
