@@ -417,10 +417,3 @@ def test_second_sigterm_abandons_a_module_stuck_in_execute(tmp_path):
     assert "module st abandoned in execute() after" in _summary(err)
     assert out_file.read_text().splitlines()[-1] == "closed"  # the rest was torn down
 
-
-def test_headless_run_without_modules_is_refused(tmp_path, capsys):
-    conf = tmp_path / "empty.conf"
-    conf.write_text("[bvs]\nlogStatistics = off\n")
-    assert main(["run", str(conf), "--no-shell"]) == 2
-    assert "no modules to run" in capsys.readouterr().err
-    assert main(["run", str(conf), "--no-shell", "--rounds", "2"]) == 0  # bounded: runs

@@ -70,12 +70,6 @@ def run(args) -> int:
         print(RunSummary(rounds=0, ended_by="not run", setup_failures=failed).line(),
               file=sys.stderr)
         return 1
-    if args.no_shell and not system.modules and args.rounds is None:
-        # Nothing could ever stop it but a signal; the shell may still load modules.
-        system.quit()
-        print(f"bvs run: error: {args.conf or args.bvs_config}: no modules to run ([bvs] "
-              "modules = ... declares none)", file=sys.stderr)
-        return 2
     abandon = [False]  # set when the user gave up on a module stuck in execute()
     try:
         if args.no_shell:
