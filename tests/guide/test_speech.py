@@ -33,10 +33,14 @@ def test_rate_and_voice_options(tmp_path):
 
 
 def test_engine_failure_is_a_one_line_error(monkeypatch, tmp_path):
-    monkeypatch.setattr(speech, "ENGINE", "false")          # runs, exits 1, writes nothing
+    fake = tmp_path / "fake-engine"                     # fails with two lines of stderr
+    fake.write_text("#!/bin/sh\necho 'error: no voice xx' >&2\necho more >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(speech, "ENGINE", str(fake))
     with pytest.raises(speech.BVSError) as e:
-        speech.synthesize("stop", tmp_path / "x.wav", voice="en")
-    assert "\n" not in str(e.value) and "false failed for voice 'en'" in str(e.value)
+        speech.synthesize("stop", tmp_path / "x.wav", voice="xx")
+    assert "\n" not in str(e.value)
+    assert str(e.value).endswith("failed for voice 'xx': error: no voice xx")
 
 
 def test_missing_engine_gives_one_clear_line(monkeypatch, tmp_path):
