@@ -11,14 +11,12 @@ from tests.support.framework import write_conf
 
 BAD = """\
     modules = src(Src)
-    modules += twice(Twice).inValue(src.outt)
-    module += rec(Rec).in(src.out)
+    modules += rec(Rec).in(src.outt)
+    module += t(Twice).inValue(src.out)
     modules += r2(Recc)
-    minRoundTime = -100
-    [src]
-    limit = -x
-    [twice]
-    factorr = 2
+    logColors = maybe
+    [rec]
+    onError = never
     [scalr]
     x = 1
     """
@@ -35,19 +33,23 @@ def test_check_prints_every_problem_with_file_line_and_exits_1(tmp_path, capsys)
         "logVerbosity, logConsole, logFile, logColors")
     assert out[0].endswith("; did you mean 'modules'?")
     assert out[1:-1] == [
-        f"error: {c}:8: option bvs.minRoundTime: -100.0 is out of range (allowed: >= 0)",
-        f"error: {c}:10: option src.limit of module 'src': cannot convert '-x' to int",
-        f"warning: {c}:12: unknown option 'factorr' in section [twice] for module twice (Twice); "
-        "known: onerror",
+        f"error: {c}:8: option bvs.logColors: 'maybe' is not a boolean; accepted words: true: 1 "
+        "true True TRUE on On ON yes Yes YES; false: 0 false False FALSE off Off OFF no No NO",
+        f"error: {c}:10: option rec.onError of module 'rec': 'never' is not one of ['skip', "
+        "'unload', 'shutdown']",
         f"error: {c}:7: module 'r2': module library 'Recc' not found; searched: built-in package "
         "bvs.modules; entry points of group 'bvs.modules'; modulePath: "
         f"{tmp_path / 'mods'}; did you mean 'Rec'?",
-        f"warning: {c}:14: section 'scalr' is not used by any module; modules read: src, twice, "
-        "r2",
+        f"warning: {c}:12: section 'scalr' is not used by any module; modules read: src, rec, r2",
         "warning: --set nosuch.k=1: section 'nosuch' is not used by any module; modules read: "
-        "src, twice, r2",
+        "src, rec, r2",
     ]
-    assert out[-1] == f"{c}: 3 error(s), 4 warning(s)"
+    assert out[-1] == f"{c}: 3 error(s), 3 warning(s)"
+    # with the option fixed, the wiring of rec is checked too
+    assert main(["config", str(conf), "--check", "--set", "rec.onError=skip"]) == 1
+    out = capsys.readouterr().out
+    assert (f"error: {c}:5: module 'rec' (rec(Rec).in(src.outt)): src.outt is no connector, not "
+            "an output; connectors of src: out (output); did you mean 'out'?") in out
 
 
 def test_check_of_a_clean_config_exits_0(tmp_path, capsys):

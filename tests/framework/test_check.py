@@ -17,6 +17,16 @@ from bvs.suggest import closest, did_you_mean
 from tests.support.framework import system, write_conf
 
 
+def library(tmp_path, name: str, body: str):
+    """Write mods/<name>.py: a bvs.Module subclass ``name`` with the given class body."""
+    mods = tmp_path / "mods"
+    mods.mkdir(exist_ok=True)
+    path = mods / f"{name}.py"
+    path.write_text(f"import bvs\n\nclass {name}(bvs.Module):\n"
+                    + textwrap.indent(textwrap.dedent(body), "    "), encoding="utf-8")
+    return path
+
+
 def messages(caplog, level=logging.WARNING):
     return [r.getMessage() for r in caplog.records if r.levelno >= level]
 
@@ -62,7 +72,8 @@ def test_set_on_unknown_section_is_warned(tmp_path, caplog):
 
 
 def test_unknown_option_gets_a_suggestion(tmp_path, caplog):
-    with caplog.at_level(logging.WARNING), system(tmp_path, "modules = src(Src)\n[src]\nlimt = 2\n"):
+    body = "modules = src(Src)\n[src]\nlimt = 2\n"
+    with caplog.at_level(logging.WARNING), system(tmp_path, body):
         pass
     [msg] = [m for m in messages(caplog) if "unknown option 'limt'" in m]
     assert msg.startswith(f"{tmp_path / 'sys.conf'}:6: unknown option 'limt' in section [src]")
@@ -98,19 +109,15 @@ def test_unknown_module_id_in_the_client_api_suggests(tmp_path):
 
 
 def test_user_module_shadowed_by_a_builtin_is_warned(tmp_path, caplog):
-    mods = tmp_path / "mods"
-    mods.mkdir()
-    (mods / "Counter.py").write_text(textwrap.dedent('''
-        import bvs
-        class Counter(bvs.Module):
-            out = bvs.Output(int)
-            def execute(self):
-                self.out.send(-1)
-    '''), encoding="utf-8")
+    shadowed = library(tmp_path, "Counter", """
+        out = bvs.Output(int)
+        def execute(self):
+            self.out.send(-1)
+        """)
     with caplog.at_level(logging.WARNING), system(tmp_path, "modules = c(Counter)\n") as s:
         assert type(s.module("c")).__module__ == "bvs.modules.Counter"
     found = [m for m in messages(caplog) if "shadow" in m]
-    assert found == [f"{mods / 'Counter.py'} shadow(s) the built-in module library 'Counter', "
+    assert found == [f"{shadowed} shadow(s) the built-in module library 'Counter', "
                      "which is the one loaded; rename the user module"]
 
 
@@ -173,33 +180,25 @@ def test_check_config_wiring_problems(tmp_path):
 
 
 def test_check_config_runs_no_setup_and_is_clean_for_a_good_config(tmp_path):
-    mods = tmp_path / "mods"
-    mods.mkdir()
-    (mods / "Loud.py").write_text(textwrap.dedent('''
-        import bvs
-        class Loud(bvs.Module):
-            out = bvs.Output(int)
-            def setup(self):
-                raise RuntimeError("setup must not run in a check")
-            def execute(self):
-                pass
-    '''), encoding="utf-8")
+    library(tmp_path, "Loud", """
+        out = bvs.Output(int)
+        def setup(self):
+            raise RuntimeError("setup must not run in a check")
+        def execute(self):
+            pass
+        """)
     conf = write_conf(tmp_path, "modules = l(Loud)\nmodules += rec(Rec).in(l.out)\n")
     assert check_config(conf) == []
     assert check_config(Config.from_file(conf)) == []
 
 
 def test_check_config_connectors_made_in_setup_are_a_warning(tmp_path):
-    mods = tmp_path / "mods"
-    mods.mkdir()
-    (mods / "Late.py").write_text(textwrap.dedent('''
-        import bvs
-        class Late(bvs.Module):
-            def setup(self):
-                self.add_output("out1", int)
-            def execute(self):
-                pass
-    '''), encoding="utf-8")
+    library(tmp_path, "Late", """
+        def setup(self):
+            self.add_output("out1", int)
+        def execute(self):
+            pass
+        """)
     conf = write_conf(tmp_path, "modules = l(Late)\nmodules += rec(Rec).in(l.out1)\n")
     [p] = check_config(conf)
     assert p.severity == "warning"

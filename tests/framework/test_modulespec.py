@@ -120,6 +120,10 @@ def test_malformed_spec_in_config_names_file_line(tmp_path):
     p.write_text("[bvs]\nmodules = a\nmodules += b(\n")
     with pytest.raises(ConfigError, match=r"m\.conf:3: bad module spec 'b\('"):
         specs_from_config(Config.from_file(p))
+    # its own line, not the last line of the list
+    p.write_text("[bvs]\nmodules = b(\nmodules += c\nmodules += d\n")
+    with pytest.raises(ConfigError, match=r"m\.conf:2: bad module spec 'b\('"):
+        specs_from_config(Config.from_file(p))
 
 
 def test_duplicate_ids():
@@ -195,13 +199,6 @@ def test_each_spec_knows_its_file_and_line(tmp_path):
     assert [(s.id, s.where) for s in specs] == [
         ("a", f"{p}:2"), ("b", f"{p}:2"), ("c", f"{tmp_path / 'more.conf'}:2"), ("d", f"{p}:5")]
     assert parse_module_spec("x", "f:9").where == "f:9"
-
-
-def test_malformed_spec_names_its_own_line_not_the_last(tmp_path):
-    p = tmp_path / "m.conf"
-    p.write_text("[bvs]\nmodules = b(\nmodules += c\nmodules += d\n")
-    with pytest.raises(ConfigError, match=r"m\.conf:2: bad module spec 'b\('"):
-        specs_from_config(Config.from_file(p))
 
 
 def test_spec_errors_can_be_collected():
