@@ -181,16 +181,10 @@ class RunSummary:
         def plural(n: int, word: str) -> str:
             return f"{n} {word}{'' if n == 1 else 's'}"
 
-        out = []
-        if self.exceptions:
-            out.append(f"{plural(sum(self.exceptions.values()), 'module exception')} "
-                       f"({counts(self.exceptions)})")
-        if self.overtime:
-            out.append(f"{plural(sum(self.overtime.values()), 'execute() call')} over "
-                       f"maxExecuteTime ({counts(self.overtime)})")
-        if self.faults:
-            out.append(f"{plural(sum(self.faults.values()), 'reported fault')} "
-                       f"({counts(self.faults)})")
+        out = [f"{plural(sum(c.values()), word)}{after} ({counts(c)})" for c, word, after in (
+            (self.exceptions, "module exception", ""),
+            (self.overtime, "execute() call", " over maxExecuteTime"),
+            (self.faults, "reported fault", "")) if c]
         if self.setup_failures:
             out.append(f"{plural(len(self.setup_failures), 'setup failure')} "
                        f"({', '.join(self.setup_failures)})")

@@ -313,31 +313,22 @@ def test_a_module_exception_exits_1_whatever_its_policy(tmp_path, capsys, policy
     assert _summary(capsys.readouterr().err) == summary
 
 
-def test_sys_exit_in_execute_is_a_module_exception(tmp_path, capsys):
-    conf = _faulty_conf(tmp_path, "modules = x(Faulty)\n[x]\nwhat = exit\n")
-    assert main(["run", str(conf), "--no-shell", "--rounds", "3"]) == 1
-    err = capsys.readouterr().err
-    assert "SystemExit: 3" in err  # the module's traceback, logged
-    assert _summary(err) == ("bvs: 3 rounds run, stopped at the round limit after 1 module "
-                             "exception (x: 1)")
-
-
-def test_a_reported_fault_exits_1(tmp_path, capsys):
-    conf = _faulty_conf(tmp_path, "modules = rec(Faulty)\n[rec]\nwhat = fault\n")
-    assert main(["run", str(conf), "--no-shell", "--rounds", "3"]) == 1
-    err = capsys.readouterr().err
-    assert "[0|rec] fault: could not write frame 1" in err
-    assert _summary(err) == ("bvs: 3 rounds run, stopped at the round limit after 1 reported "
-                             "fault (rec: 1)")
-
-
-def test_max_execute_time_exceeded_exits_1(tmp_path, capsys):
+@pytest.mark.parametrize("options, rounds, logged, summary", [
+    # sys.exit() in execute() is a module exception like any other
+    ("what = exit", 3, "SystemExit: 3",
+     "stopped at the round limit after 1 module exception (x: 1)"),
+    ("what = fault", 3, "[0|x] fault: could not write frame 1",
+     "stopped at the round limit after 1 reported fault (x: 1)"),
     # every execute() sleeps 5 ms, the limit is 1 ms: each round is over it
-    conf = _faulty_conf(tmp_path, "modules = x(Faulty)\n[x]\nwhat = slow\nmaxExecuteTime = 1\n")
-    assert main(["run", str(conf), "--no-shell", "--rounds", "2"]) == 1
+    ("what = slow\nmaxExecuteTime = 1", 2, "over maxExecuteTime = 1 ms (onError=skip)",
+     "stopped at the round limit after 2 execute() calls over maxExecuteTime (x: 2)"),
+])
+def test_module_faults_exit_1(tmp_path, capsys, options, rounds, logged, summary):
+    conf = _faulty_conf(tmp_path, f"modules = x(Faulty)\n[x]\n{options}\n")
+    assert main(["run", str(conf), "--no-shell", "--rounds", str(rounds)]) == 1
     err = capsys.readouterr().err
-    assert "over maxExecuteTime = 1 ms (onError=skip)" in err
-    assert _summary(err).endswith("after 2 execute() calls over maxExecuteTime (x: 2)")
+    assert logged in err
+    assert _summary(err) == f"bvs: {rounds} rounds run, {summary}"
 
 
 def test_setup_failure_is_one_line_and_exits_1(tmp_path):

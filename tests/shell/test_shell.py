@@ -145,6 +145,17 @@ def test_completion_of_commands_and_ids(shell):
 # -- the real interactive shell --------------------------------------------------------------
 
 
+def spawn_shell(pexpect, conf, home, cwd="home", dimensions=(50, 200)):
+    """``bvs run CONF`` in a pseudo-terminal (HOME and, by default, the working directory
+    ``home``), as a user would start it."""
+    script = Path(sys.executable).parent / "bvs"
+    cmd, args = (str(script), []) if script.exists() else (sys.executable, ["-m", "bvs.cli.main"])
+    env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(home))
+    kw = {"dimensions": dimensions} if dimensions else {}
+    return pexpect.spawn(cmd, [*args, "run", str(conf)], env=env, encoding="utf-8", timeout=20,
+                         cwd=str(home) if cwd == "home" else cwd, **kw)
+
+
 def test_interactive_shell_in_a_pty(tmp_path):
     pexpect = pytest.importorskip("pexpect")
     mods = tmp_path / "mods"
@@ -153,11 +164,7 @@ def test_interactive_shell_in_a_pty(tmp_path):
     src.write_text(textwrap.dedent(SCALER))
     conf = tmp_path / "shell.conf"
     conf.write_text("[bvs]\nmodulePath = mods\nminRoundTime = 10\nmodules = sc(Scaler)\n")
-    script = Path(sys.executable).parent / "bvs"
-    cmd, args = (str(script), []) if script.exists() else (sys.executable, ["-m", "bvs.cli.main"])
-    env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(tmp_path))
-    p = pexpect.spawn(cmd, [*args, "run", str(conf)], cwd=str(tmp_path), env=env,
-                      encoding="utf-8", timeout=20, dimensions=(50, 200))
+    p = spawn_shell(pexpect, conf, tmp_path)
     try:
         p.expect_exact("bvs>")
         p.sendline("step")
@@ -207,10 +214,7 @@ def test_interactive_shell_ctrl_d_or_sigterm_quits(tmp_path, how):
     pexpect = pytest.importorskip("pexpect")
     conf = tmp_path / "eof.conf"
     conf.write_text("[bvs]\nmodules = c(Counter)\n")
-    script = Path(sys.executable).parent / "bvs"
-    cmd, args = (str(script), []) if script.exists() else (sys.executable, ["-m", "bvs.cli.main"])
-    env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(tmp_path))
-    p = pexpect.spawn(cmd, [*args, "run", str(conf)], env=env, encoding="utf-8", timeout=20)
+    p = spawn_shell(pexpect, conf, tmp_path, cwd=None, dimensions=None)
     try:
         p.expect_exact("bvs>")
         p.sendline("s 3")
@@ -332,11 +336,7 @@ def test_interactive_shell_with_a_stuck_module(tmp_path, second):
     conf = tmp_path / "stuck.conf"
     conf.write_text("[bvs]\nmodulePath = mods\nmodules = c(Counter), +b(Blocker)\n"
                     f"[b]\nrelease = {tmp_path / 'never'}\n")
-    script = Path(sys.executable).parent / "bvs"
-    cmd, args = (str(script), []) if script.exists() else (sys.executable, ["-m", "bvs.cli.main"])
-    env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(tmp_path))
-    p = pexpect.spawn(cmd, [*args, "run", str(conf)], cwd=str(tmp_path), env=env,
-                      encoding="utf-8", timeout=20, dimensions=(50, 200))
+    p = spawn_shell(pexpect, conf, tmp_path)
     try:
         p.expect_exact("bvs>")
         p.sendline("run")
