@@ -47,6 +47,16 @@ def register(sub) -> None:
                    help="stop after N rounds (headless)")
     p.add_argument("--debug", action="store_true",
                    help="print the traceback of a module's failed setup, not just its line")
+    # The live browser view (docs/gui.md); bvs.web.gui is imported only when asked for.
+    p.add_argument("--gui", action="store_true",
+                   help="serve the live browser view and print its URL (also with --no-shell)")
+    p.add_argument("--gui-port", type=non_negative_int, default=None, metavar="N",
+                   help="port of the GUI (default: a free one); implies --gui")
+    p.add_argument("--gui-host", default=None, metavar="ADDR",
+                   help="address of the GUI (default 127.0.0.1); any other makes the system "
+                        "controllable from the network (prints a warning); implies --gui")
+    p.add_argument("--gui-open", action="store_true",
+                   help="open the GUI in the default browser; implies --gui")
     p.set_defaults(func=run)
 
 
@@ -73,20 +83,30 @@ def run(args) -> int:
     abandon = [False]  # set when the user gave up on a module stuck in execute()
     try:
         if args.no_shell:
-            _headless(system, args.rounds, abandon)
+            _headless(system, args.rounds, abandon, args)
         else:
-            _interactive(system, abandon)
+            _interactive(system, abandon, args)
     finally:
         system.quit(abandon=abandon[0])
+        if "bvs.web.gui" in sys.modules:  # the GUI was started (--gui or the shell's gui)
+            sys.modules["bvs.web.gui"].stop_guis(system)
         print(system.outcome().line(), file=sys.stderr)
     return system.outcome().exit_code
 
 
-def _interactive(system: BVS, abandon: list[bool]) -> None:
+def _gui_requested(args) -> bool:
+    return args is not None and bool(args.gui or args.gui_port is not None or args.gui_host
+                                     or args.gui_open)
+
+
+def _interactive(system: BVS, abandon: list[bool], args=None) -> None:
     from ..shell import Shell
     from ..shell.repl import request_exit, run_shell
-
     shell = Shell(system)
+    if _gui_requested(args):
+        from ..web.gui import start_gui_from_args
+
+        start_gui_from_args(shell, args)
 
     def terminate(signum, frame):
         # The interactive prompt ends as on EOF; raising inside prompt_toolkit's
@@ -104,8 +124,15 @@ def _interactive(system: BVS, abandon: list[bool]) -> None:
         signal.signal(signal.SIGTERM, old)
 
 
-def _headless(system: BVS, rounds: int | None, abandon: list[bool]) -> None:
+def _headless(system: BVS, rounds: int | None, abandon: list[bool], args=None) -> None:
     interrupted = []
+    shell = None
+    if _gui_requested(args):
+        from ..shell import Shell
+        from ..web.gui import run_until_quit, start_gui_from_args
+
+        shell = Shell(system)
+        start_gui_from_args(shell, args)
 
     def stop(signum, frame):
         name = signal.Signals(signum).name
@@ -119,7 +146,10 @@ def _headless(system: BVS, rounds: int | None, abandon: list[bool]) -> None:
 
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        system.run(rounds=rounds)
+        if shell is not None:
+            run_until_quit(system, shell, rounds)  # a pause from the GUI keeps it alive
+        else:
+            system.run(rounds=rounds)
     finally:
         for s, h in old.items():
             signal.signal(s, h)

@@ -27,6 +27,7 @@ commands:
   stats                       module and pool timings and counters
   modules                     ids, libraries, pools and connections
   log LOGGER LEVEL            set a logger's level (0 error .. 3 debug, 4+ user)
+  gui                         start the live browser view and print its URL
   help | h                    this text
   quit | q                    stop and tear down (EOF also quits); while a module
                               is stuck in execute(), quit again to abandon it"""
@@ -50,6 +51,8 @@ class Shell:
         self.quit_pending = False
         #: Called (from another thread) when a pending quit completes by itself.
         self.wake: Callable[[], object] | None = None
+        #: The live GUI's server once ``gui`` (or ``bvs run --gui``) started it.
+        self.gui = None
         system.command_patience = COMMAND_PATIENCE  # a stuck module must not freeze us
         self._table: dict[str, Callable[[list[str]], str]] = {}
         for names, fn in (
@@ -63,6 +66,7 @@ class Shell:
             (("stats",), self.cmd_stats),
             (("modules",), self.cmd_modules),
             (("log",), self.cmd_log),
+            (("gui",), self.cmd_gui),
             (("help", "h", "?"), lambda a: HELP),
             (("quit", "q", "exit"), self.cmd_quit),
         ):
@@ -201,6 +205,11 @@ class Shell:
             return "usage: log LOGGER LEVEL (LEVEL 0 error, 1 warning, 2 info, 3 debug, 4+ user)"
         set_level(args[0], int(args[1]))
         return f"logger {args[0]} at level {args[1]}"
+
+    def cmd_gui(self, args: list[str]) -> str:
+        from ..web.gui import gui_line, start_gui_for_shell
+
+        return gui_line(start_gui_for_shell(self))
 
     def cmd_quit(self, args: list[str]) -> str:
         system = self.system
