@@ -140,3 +140,21 @@ def test_queued_writer_writes_everything_in_order(tmp_path):
     assert [r.log_time for r in bag] == list(range(200))
     assert [r.sequence for r in bag][:6] == [1, 1, 1, 2, 2, 2]
     assert bag.topics() == ["m/out0", "m/out1", "m/out2"]
+
+
+def test_the_writer_thread_closes_an_idle_chunk(tmp_path):
+    import time
+
+    path = tmp_path / "idle.mcap"
+    q = QueuedWriter(BagWriter(path, chunk_seconds=0.05), maxsize=10)
+    q.put("a", 7, stamp=1)          # then nothing more: the thread's tick closes the chunk
+    deadline = time.monotonic() + 30
+    while True:
+        snap = _snapshot(path, tmp_path)
+        if len(snap):
+            break
+        assert time.monotonic() < deadline, "the open chunk never reached the disk"
+        time.sleep(0.02)
+    assert [r.value for r in snap] == [7] and not snap.info[0].complete
+    q.close()
+    assert Bag(path).info[0].complete
