@@ -106,6 +106,7 @@ def test_signal_stops_cleanly_with_teardown(tmp_path, sig):
     assert proc.returncode == 0, err
     assert f"{signal.Signals(sig).name}: stopping after this round" in err
     assert "Traceback" not in err
+    assert _summary(err).endswith(f"rounds run, stopped by {signal.Signals(sig).name}")
     for path in (out_file, Path(f"{out_file}.2")):
         lines = path.read_text().splitlines()
         assert lines[-1] == "closed" and lines[0] == "round 0"
@@ -351,26 +352,6 @@ def test_help_documents_the_exit_codes(capsys):
     for code in ("0 ", "1 ", "2 "):
         assert any(ln.strip().startswith(code) for ln in out.splitlines()), out
     assert "SIGTERM" in out and "setup()" in out and "Module.fault" in out
-
-
-def test_sigterm_summary_names_the_signal(tmp_path):
-    mods = tmp_path / "mods"
-    mods.mkdir()
-    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
-    conf = tmp_path / "w.conf"
-    conf.write_text(f"[bvs]\nmodulePath = mods\nminRoundTime = 5\nmodules = w(Worker)\n"
-                    f"[w]\npath = {tmp_path / 'w.txt'}\n")
-    proc = subprocess.Popen([*bvs_command(), "run", str(conf), "--no-shell"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout.readline().strip() == "worker running"
-        proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
-    assert _summary(err).endswith("rounds run, stopped by SIGTERM")
 
 
 def test_second_sigterm_abandons_a_module_stuck_in_execute(tmp_path):
