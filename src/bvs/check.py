@@ -177,7 +177,7 @@ def _capture(problems: list[Problem], names: Iterable[str]) -> Iterator[None]:
             lg.removeFilter(catch)
 
 
-def _own_setup(cls: type) -> bool:
+def _adds_connectors_in_setup(cls: type) -> bool:
     """Whether ``cls.setup()`` may create connectors (which a check, running no setup(),
     cannot see): its source calls ``add_input``/``add_output``, or cannot be read."""
     from .module import Module
@@ -260,9 +260,10 @@ def check_config(config: str | os.PathLike[str] | Config,
                 if msg is None:
                     continue
                 src = instances.get(src_id)
-                unseen = (inp not in me.inputs and inp not in me.outputs and _own_setup(type(me))
-                          ) or (src is not None and out not in src.outputs
-                                and out not in src.inputs and _own_setup(type(src)))
+                mine_missing = inp not in me.inputs and inp not in me.outputs
+                src_missing = src is not None and out not in src.outputs and out not in src.inputs
+                unseen = (mine_missing and _adds_connectors_in_setup(type(me))) or (
+                    src_missing and _adds_connectors_in_setup(type(src)))
                 if unseen:  # maybe created in setup(), which a check does not run
                     problems.append(_warning(f"{msg} (connectors created in setup() are not "
                                              "seen by the check)"))
