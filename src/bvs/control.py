@@ -379,8 +379,7 @@ class Control:
         """Barrier action: everything that happens between two rounds."""
         try:
             self._commit_cross_pool_outputs()
-            for observe in self.observers:
-                observe()
+            self._notify_observers()
             self._close_round()
             changed = self._unload_finished()
             changed = self._apply_commands() or changed
@@ -403,6 +402,11 @@ class Control:
         """Publish this round's values to readers in other pools."""
         for out in self._cross_outputs:
             out.committed = (out.value, out.version)
+
+    def _notify_observers(self) -> None:
+        """Let the taps (:mod:`bvs.tap`) read the values just committed."""
+        for observe in self.observers:
+            observe()
 
     def _close_round(self) -> None:
         """Keep the minimum round time, update the statistics, count the round."""

@@ -374,8 +374,9 @@ def test_between_rounds_is_a_sequence_of_named_steps():
     from bvs.control import Control
 
     src = inspect.getsource(Control._between_rounds)
-    steps = ["_commit_cross_pool_outputs", "_close_round", "_unload_finished", "_apply_commands",
-             "_drop_finished_threads", "_decide_next_round", "_release_next_round"]
+    steps = ["_commit_cross_pool_outputs", "_notify_observers", "_close_round",
+             "_unload_finished", "_apply_commands", "_drop_finished_threads",
+             "_decide_next_round", "_release_next_round"]
     positions = [src.index(f"self.{name}(") for name in steps]
     assert positions == sorted(positions)
     assert len(src.splitlines()) < 30
