@@ -127,6 +127,7 @@ def test_commands_piped_on_stdin():
     assert "print          Printer          pool=print" in out
     assert "unknown command 'bogus'" in out and "Traceback" not in res.stderr
     assert out.rstrip().endswith("bye")  # the 'step' after quit is not run
+    assert res.stderr.splitlines()[-1] == "bvs: 5 rounds run, quit"
 
 
 def test_eof_quits_and_tears_down(tmp_path):

@@ -122,6 +122,8 @@ def _interactive(system: BVS, abandon: list[bool], args=None) -> None:
         pass
     finally:
         signal.signal(signal.SIGTERM, old)
+        if not system.stopped and system.info.round:
+            system.control.ended_by = "quit"  # the user's quit, not the last step's count
 
 
 def _headless(system: BVS, rounds: int | None, abandon: list[bool], args=None) -> None:
