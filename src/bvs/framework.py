@@ -288,6 +288,8 @@ class BVS:
             try:
                 return fut.result(timeout=0.05)
             except TimeoutError:
+                if fut.done():  # the command itself raised a TimeoutError
+                    raise
                 stuck = self.control.in_execute(min_s=patience)
                 if stuck and fut.cancel():
                     raise BVSError(f"{what}: not applied, {waiting_text(stuck)}") from None
