@@ -164,3 +164,11 @@ def test_unknown_keyword_option_suggests():
     m = Ranged("r")
     with pytest.raises(ConfigError, match=r"has no option 'ratoi'.*did you mean 'ratio'\?"):
         m.set_option("ratoi", "0.1")
+
+
+def test_describe_shows_the_range(capsys):
+    from bvs.cli.main import main
+
+    assert main(["modules", "--describe", "Counter"]) == 0
+    [line] = [ln for ln in capsys.readouterr().out.splitlines() if ln.split()[:1] == ["limit"]]
+    assert line.endswith("number of values before SHUTDOWN (0: endless) [>= 0]")

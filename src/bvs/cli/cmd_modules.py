@@ -72,7 +72,9 @@ def describe(cls) -> str:
         lines.append(f"    {c.name:<16} {c.direction:<7} {type_name(c.type):<22} {c.doc}")
     lines.append("  options:")
     for o in cls.declared_options():
-        lines.append(f"    {o.name:<20} {o.type_name():<10} default={o.default!r:<12} {o.doc}")
+        limits = f" [{o.range_text()}]" if o.range_text() else ""
+        lines.append(f"    {o.name:<20} {o.type_name():<10} default={o.default!r:<12} "
+                     f"{o.doc}{limits}")
     return "\n".join(lines)
 
 
