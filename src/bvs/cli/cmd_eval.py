@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
+from .common import positive_int
 from .jsonout import emit, stdout_to_stderr
 
 
@@ -33,7 +34,7 @@ def register(subparsers) -> None:
                    "names), or the matcher's parameters: "
                    + ", ".join(f"{s}.NAME" for s in registry.sections())
                    + ", e.g. ground.block_size=16, elas.disp_max=128")
-    p.add_argument("--workers", type=int, default=max(1, min(4, os.cpu_count() or 1)),
+    p.add_argument("--workers", type=positive_int, default=max(1, min(4, os.cpu_count() or 1)),
                    help="parallel processes (default: min(4, CPUs))")
     p.add_argument("--video", dest="videos", action="append", default=None,
                    help="only this video (repeatable)")
