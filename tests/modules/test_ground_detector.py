@@ -25,6 +25,8 @@ def test_ground_detector_standalone_matches_the_core():
     assert g.execute() == bvs.Status.NOINPUT
     src = feed(g, "in", d)
     vis = listen(g, "out1")
+    for name in ("outMask", "outScore", "outAngles"):  # only connected outputs are built
+        listen(g, name)
     assert g.execute() == bvs.Status.OK
     mask = g.outMask.value
     assert mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 255}
@@ -47,6 +49,7 @@ def test_ground_detector_threshold_options():
                              ({"maxDeviation": 0.2, "maxDeviationDegrees": 20.0}, True)):
         g = GroundDetector("g", **opts)
         feed(g, "in", d)
+        listen(g, "outMask")
         g.execute()
         assert bool(g.outMask.value[-1].any()) is accessible, opts
 
@@ -111,6 +114,7 @@ maxDeviationDegrees = 22.5
     frames = []
     with bvs.BVS(config=conf, log=False) as system:
         reader, det = system.module("reader"), system.module("ground")
+        listen(det, "outMask")                              # built only when read
         for _ in range(6):
             system.step(1)
             video, frame = reader.videoSequence.value, reader.imgCounter.value

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 from dataclasses import dataclass, field
 
 import cv2
@@ -31,6 +32,8 @@ class FrameSet:
 
     counter: int
     images: list[np.ndarray | None] = field(default_factory=list)
+    stamp: int | None = None
+    """Grab time in ns since the Unix epoch (video and camera sources), else None."""
 
     @property
     def complete(self) -> bool:
@@ -151,6 +154,7 @@ class _CaptureSource:
     def read(self) -> FrameSet | None:
         if self._done:
             return None
+        stamp = time.time_ns()  # grab time of every node's frame (grabbed together)
         grabbed = [cap.grab() for cap in self.caps]
         if not all(grabbed):
             if any(grabbed):
@@ -169,7 +173,7 @@ class _CaptureSource:
                 self.log.warning("cannot decode frame %d of %s; skipped", self.counter, name)
                 img = None
             images.append(img)
-        fs = FrameSet(self.counter, images)
+        fs = FrameSet(self.counter, images, stamp)
         self.counter += 1
         return fs
 

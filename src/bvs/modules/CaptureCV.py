@@ -10,6 +10,13 @@ A thin adapter over :mod:`bvs.capture`. ``mode`` picks the job:
 figure 4.1 reads unchanged: ``cap(CaptureCV.video)`` reads videos and
 ``vid(CaptureCV.video_writer).in1(ground.out1)`` records one (see
 :func:`mode_from_section`).
+
+Off the round's critical path (:mod:`bvs.capture.threaded`): ``prefetch = N`` decodes
+images or video frames N frame sets ahead in a thread, ``writeQueue = N`` writes in a
+thread (both keep the order and raise the thread's errors in the round);
+``grabThread = on`` grabs a camera at its own rate and counts and reports the frames
+slow rounds drop. ``sideBySide = on`` splits the frames of one stereo device into
+``out1``/``out2``.
 """
 
 from __future__ import annotations
@@ -25,8 +32,11 @@ from bvs.capture import (
     CameraSource,
     ImageSequenceSource,
     ImageSink,
+    Prefetcher,
+    SideBySide,
     VideoSink,
     VideoSource,
+    WriteBehind,
     node_patterns,
 )
 from bvs.errors import BVSError, ModuleConfigError
@@ -97,6 +107,18 @@ class CaptureCV(bvs.Module):
                              mutable=False)
     readColor = bvs.Option(bool, True, "image mode: read BGR (true) or grey (false)",
                            mutable=False)
+    sideBySide = bvs.Option(bool, False, "camera/video modes: one device (file) whose frames "
+                            "hold left|right side by side, split into out1/out2 "
+                            "(numNodes = 2)", mutable=False)
+    grabThread = bvs.Option(bool, False, "camera mode: grab in a thread of its own at the "
+                            "device's rate; frames the rounds are too slow for are dropped, "
+                            "counted and reported", mutable=False)
+    grabQueue = bvs.Option(int, 1, "camera mode with grabThread: newest frame sets kept",
+                           mutable=False, min=1)
+    prefetch = bvs.Option(int, 0, "image/video modes: frame sets decoded ahead in a thread "
+                          "(0: in the round)", mutable=False, min=0)
+    writeQueue = bvs.Option(int, 0, "record/save modes: frames queued to a writer thread, "
+                            "written in order (0: in the round)", mutable=False, min=0)
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -113,6 +135,8 @@ class CaptureCV(bvs.Module):
                 self.add_output(f"out{i}", np.ndarray, f"frames of node {i}")
         self.source = None
         self.sink = None
+        self._drops_reported = 0
+        self._drops_logged_at = 0.0
 
     # -- lifecycle --------------------------------------------------------------
 
@@ -128,7 +152,7 @@ class CaptureCV(bvs.Module):
             part.open()
         except BVSError as e:
             raise ModuleConfigError(self.id, _FILE_OPTION[self.mode], str(e)) from None
-        if isinstance(part, VideoSink):
+        if isinstance(getattr(part, "sink", part), VideoSink):
             problem = part.codec_problem()
             if problem is not None:
                 culprit, message = problem
@@ -137,6 +161,10 @@ class CaptureCV(bvs.Module):
 
     def _make_part(self):
         n, m = self.numNodes, self.mode
+        if self.sideBySide and m in ("camera", "video"):
+            if n != 2:
+                raise BVSError(f"sideBySide needs numNodes = 2, not {n}")
+            n = 1  # one device or file, split into two nodes
         if m == "camera":
             devices = self.cameraIndex or [str(i) for i in range(n)]
             if len(devices) != n:
@@ -160,6 +188,16 @@ class CaptureCV(bvs.Module):
             pats = node_patterns(self.imageFiles, n, f"{self.section}.imageFiles")
             self.sink = ImageSink(pats, self.counterStart, self.stepSize,
                                   self.frameNumberPadding, self.folder)
+        if self.source is not None:
+            if m == "camera" and self.grabThread:
+                self.source = Prefetcher(self.source, self.grabQueue, drop_oldest=True,
+                                         name=f"bvs-grab-{self.id}")
+            elif m != "camera" and self.prefetch > 0:
+                self.source = Prefetcher(self.source, self.prefetch, name=f"bvs-read-{self.id}")
+            if self.sideBySide and m != "image":
+                self.source = SideBySide(self.source)
+        elif self.writeQueue > 0:
+            self.sink = WriteBehind(self.sink, self.writeQueue, name=f"bvs-write-{self.id}")
         return self.source or self.sink
 
     def _option_in(self, message: str) -> str:
@@ -175,7 +213,23 @@ class CaptureCV(bvs.Module):
             return self._read()
         return self._write()
 
+    @property
+    def dropped(self) -> int:
+        """Frame sets the grab thread dropped because the rounds were slower than the
+        camera (``grabThread``; 0 otherwise)."""
+        return int(getattr(self.source, "dropped", 0) or 0)
+
+    def _report_drops(self, final: bool = False) -> None:
+        dropped = self.dropped
+        now = time.monotonic()
+        if dropped > self._drops_reported and (final or now - self._drops_logged_at >= 1.0):
+            self.log.warning("dropped %d camera frame(s) (%d in all, %d grabbed): the rounds "
+                             "are slower than the camera", dropped - self._drops_reported,
+                             dropped, getattr(self.source, "grabbed", 0))
+            self._drops_reported, self._drops_logged_at = dropped, now
+
     def teardown(self) -> None:
+        self._report_drops(final=True)
         for part in (self.source, self.sink):
             if part is not None:
                 part.close()
@@ -185,11 +239,14 @@ class CaptureCV(bvs.Module):
     def _read(self) -> bvs.Status:
         stamp = time.time_ns()  # capture stamp of every node's frame (grabbed together)
         fs = self.source.read()
+        self._report_drops()
         if fs is None:
             self.log.info("end of data after frame %s", getattr(self.source, "counter", "?"))
             return bvs.Status.SHUTDOWN
         if not fs.complete:
             return bvs.Status.NOINPUT
+        if fs.stamp is not None:  # the grab time (a grab thread grabs before the round)
+            stamp = fs.stamp
         for i, img in enumerate(fs.images, start=1):
             self.outputs[f"out{i}"].send(img, stamp=stamp)
         self.outFrame.send(fs.counter, stamp=stamp)
@@ -205,10 +262,10 @@ class CaptureCV(bvs.Module):
         for node, img in enumerate(frames):
             if img is None:
                 continue
-            if isinstance(self.sink, ImageSink):
+            if self.mode == "save":
                 self.sink.write(node, img, counter)
             else:
                 self.sink.write(node, img)
-        if isinstance(self.sink, ImageSink):
+        if self.mode == "save":
             self.sink.advance()
         return bvs.Status.OK

@@ -42,10 +42,13 @@ class GroundDetector(bvs.Module):
             return bvs.Status.NOINPUT
         r = ground.detect(d, self.blockSize, self.threshold, self.minValidFraction)
         self.result = r
-        # mask, score and angles are cheap (< 1 ms at 1028x768); the picture only on demand
-        self.outMask.send(r.mask.astype(np.uint8) * 255)
-        self.outScore.send(r.score.astype(np.float32, copy=False))
-        self.outAngles.send(r.theta)  # the result is frozen: no copy needed
+        # only the outputs something reads are built (figure 4.1 reads out1 alone)
+        if self.outMask.active:
+            self.outMask.send(r.mask.astype(np.uint8) * 255)
+        if self.outScore.active:
+            self.outScore.send(r.score.astype(np.float32, copy=False))
+        if self.outAngles.active:
+            self.outAngles.send(r.theta)  # the result is frozen: no copy needed
         if self.out1.active:
             image = self.inImage.peek() if self.inImage.connected else None
             self.out1.send(ground.render(r, d, image))
