@@ -1,5 +1,10 @@
 """Free path and obstacles in metres from a disparity map and an accessible-section mask.
 
+The first half of the feedback thesis 5.1 asks for: what the user may do, in metres.
+Reconstruction is the rectified-stereo triangulation behind ELAS (thesis 4.1.2,
+[GRU11]); the ground plane is the one whose disparity gradient the thesis detector tests
+(thesis 4.1.3: the gradient of a plane's disparity is linear in its normal).
+
 The geometry (camera frame: x right, y down, z forward):
 
 1. **Reconstruction.** A pixel ``(u, v)`` with disparity ``d > 0`` lies at
