@@ -449,3 +449,14 @@ def test_in_execute_names_the_module_and_its_time(tmp_path):
         assert mid == "z" and seconds >= 0.1
         s.pause()
         assert s.in_execute() == []
+
+
+def test_release_forgets_only_unconfigured_module_loggers():
+    loggers = logging.Logger.manager.loggerDict
+    logging.getLogger("bvs.gone")
+    assert bvslog.release("gone") and "bvs.gone" not in loggers
+    bvslog.set_level("kept", 3)  # configured by the user: stays for the next load
+    assert not bvslog.release("kept") and "bvs.kept" in loggers
+    logging.getLogger("bvs.parent.child")
+    assert not bvslog.release("parent")  # has a child logger
+    assert not bvslog.release("never-made")
