@@ -457,6 +457,7 @@ def test_release_forgets_only_unconfigured_module_loggers():
     assert bvslog.release("gone") and "bvs.gone" not in loggers
     bvslog.set_level("kept", 3)  # configured by the user: stays for the next load
     assert not bvslog.release("kept") and "bvs.kept" in loggers
+    logging.getLogger("bvs.parent")
     logging.getLogger("bvs.parent.child")
-    assert not bvslog.release("parent")  # has a child logger
+    assert not bvslog.release("parent") and "bvs.parent" in loggers  # has a child logger
     assert not bvslog.release("never-made")
