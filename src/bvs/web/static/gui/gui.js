@@ -90,7 +90,7 @@ $("#b-clear").addEventListener("click", () => { $("#log").textContent = ""; });
 
 // -- the graph -------------------------------------------------------------------------------
 
-const NODE_W = 170, PORT_H = 15, HEAD_H = 44, COL_GAP = 110, ROW_GAP = 18, LANE_PAD = 14;
+const NODE_W = 150, PORT_H = 15, HEAD_H = 44, COL_GAP = 64, ROW_GAP = 18, LANE_PAD = 14;
 
 function depths(desc) {
   // data-flow depth: a module with no connected input is 0, others 1 + their sources' max
@@ -126,7 +126,7 @@ function layout(desc) {
       let yy = 0;
       for (const m of ms) {
         const h = HEAD_H + PORT_H * Math.max(Object.keys(m.inputs).length, Object.keys(m.outputs).length, 1);
-        nodes.set(m.id, { m, x: 90 + c * (NODE_W + COL_GAP), y: y + LANE_PAD + yy, h });
+        nodes.set(m.id, { m, x: 70 + c * (NODE_W + COL_GAP), y: y + LANE_PAD + yy, h });
         yy += h + ROW_GAP;
       }
       laneH = Math.max(laneH, yy - ROW_GAP);
@@ -135,7 +135,7 @@ function layout(desc) {
     y += laneH + 2 * LANE_PAD + 10;
   }
   const maxDepth = Math.max(0, ...depth.values());
-  return { nodes, lanes, width: 90 + (maxDepth + 1) * (NODE_W + COL_GAP), height: y };
+  return { nodes, lanes, width: 70 + (maxDepth + 1) * (NODE_W + COL_GAP), height: y };
 }
 
 function portY(node, kind, name) {
@@ -147,9 +147,10 @@ function drawGraph(desc) {
   const g = $("#graph");
   g.replaceChildren();
   const L = layout(desc);
-  g.setAttribute("width", L.width);
-  g.setAttribute("height", L.height);
   g.setAttribute("viewBox", `0 0 ${L.width} ${L.height}`);
+  g.style.width = "100%";               // scaled to the panel, never wider than natural
+  g.style.maxWidth = L.width + "px";
+  g.style.height = "auto";
   for (const lane of L.lanes) {
     const lg = svg("g", { class: "lane", "data-pool": lane.pool }, g);
     svg("rect", { x: 2, y: lane.y, width: L.width - 4, height: lane.h, rx: 6 }, lg);
@@ -323,6 +324,7 @@ function openView(mid, out) {
   const key = `${mid}.${out}`;
   if (state.views.has(key)) return;
   const img = el("img", { alt: key });
+  img.hidden = true;                    // until the first frame
   const over = el("img", { class: "over", alt: "" });
   over.hidden = true;
   const text = el("div", { class: "text" });
@@ -336,9 +338,9 @@ function openView(mid, out) {
   const vp = { key, mid, out, box, img, over, text, info, base, seq: 0, url: null, open: true, kind: "" };
   close.addEventListener("click", () => closeView(key));
   base.addEventListener("change", () => drawOverlay(vp));
-  base.addEventListener("focus", () => fillBases(vp));
   state.views.set(key, vp);
   $("#viewports").append(box);
+  for (const v of state.views.values()) fillBases(v);
   const port = document.querySelector(`.port.out[data-key="${CSS.escape(key)}"]`);
   if (port) port.classList.add("open");
   viewLoop(vp);
@@ -351,6 +353,7 @@ function closeView(key) {
   vp.box.remove();
   if (vp.url) URL.revokeObjectURL(vp.url);
   state.views.delete(key);
+  for (const v of state.views.values()) fillBases(v);
   const port = document.querySelector(`.port.out[data-key="${CSS.escape(key)}"]`);
   if (port) port.classList.remove("open");
 }
@@ -359,7 +362,7 @@ function fillBases(vp) {
   const keep = vp.base.value;
   vp.base.replaceChildren(el("option", { value: "" }, "over: –"));
   for (const k of state.views.keys()) if (k !== vp.key) vp.base.append(el("option", { value: k }, "over " + k));
-  vp.base.value = keep;
+  vp.base.value = state.views.has(keep) ? keep : "";
 }
 
 function drawOverlay(vp) {
@@ -403,6 +406,7 @@ async function viewLoop(vp) {
       vp.base.hidden = vp.kind !== "mask";
       vp.info.textContent = `round ${vp.box.dataset.round} · #${vp.seq} · ${what}` + (range ? ` · range ${range}` : "");
       vp.text.textContent = vp.kind === "text" ? what : "";
+      vp.img.hidden = false;
       await new Promise((res) => { vp.img.onload = res; vp.img.onerror = res; drawOverlay(vp); if (vp.kind === "mask" && !vp.over.hidden) res(); });
       vp.box.dataset.shown = String(vp.seq);
       // other masks drawn over this one follow it
