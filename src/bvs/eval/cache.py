@@ -32,6 +32,8 @@ TMP_MARK = ".tmp"
 STALE_SECONDS = 3600.0
 
 _ARRAYS = ("stamp", "metrics", "shape", "critical", "positives", "pixels")
+#: Arrays of other detectors (bvs.eval.detectors): block edge, packed fixed prediction.
+_OPTIONAL = ("block", "fixed")
 _warned_unwritable: set[str] = set()
 
 
@@ -88,6 +90,7 @@ def load_entry(path: str | os.PathLike, stamp: str, n_metrics: int
             if str(z["stamp"]) != stamp:
                 return None
             out = {k: np.asarray(z[k]) for k in _ARRAYS[1:]}
+            out.update({k: np.asarray(z[k]) for k in _OPTIONAL if k in z.files})
     except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as exc:
         _discard(path, f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__)
         return None

@@ -17,7 +17,6 @@ from .. import ground
 from ..dataset import Dataset, DatasetError, layout
 from . import cache
 from .metrics import METRIC_KEYS, Curve, confusion_curve, frame_metrics
-from .sources import disparity_for
 
 __all__ = ["FrameResult", "Settings", "block_counts", "block_pixels", "evaluate_frame",
            "frame_curve"]
@@ -34,6 +33,10 @@ class Settings:
     max_deviation: float = float(ground.DEFAULT_MAX_DEVIATION)
     min_valid_fraction: float = ground.DEFAULT_MIN_VALID_FRACTION
     stereo_params: dict[str, Any] = field(default_factory=dict)
+    #: registered detector (:mod:`bvs.ground.registry`); the thesis' parameters are the
+    #: three fields above, any other's are ``detector_params`` (typed overrides)
+    detector: str = "thesis"
+    detector_params: dict[str, Any] = field(default_factory=dict)
 
     def key(self) -> str:
         blob = json.dumps({"v": CACHE_VERSION, **asdict(self)}, sort_keys=True, default=str)
@@ -52,12 +55,18 @@ class FrameResult:
     positives: np.ndarray      # (ny, nx) labelled pixels per block (edge strips included)
     pixels: np.ndarray         # (ny, nx) pixels per block
     cached: bool = False
+    block: int = 0             # block edge of ``critical`` (0: the block size asked for)
+    fixed: np.ndarray | None = None   # a binned pixel score: packed fixed-threshold mask
 
     def curve(self) -> Curve:
         return confusion_curve(self.critical, self.positives, self.pixels)
 
     def prediction(self, threshold: float, block_size: int) -> np.ndarray:
-        return ground.expand_blocks(self.critical <= threshold, self.shape, block_size)
+        if self.fixed is not None:   # a pixel score: only its fixed-threshold prediction
+            n = self.shape[0] * self.shape[1]
+            return np.unpackbits(self.fixed, count=n).astype(bool).reshape(self.shape)
+        return ground.expand_blocks(self.critical <= threshold, self.shape,
+                                    self.block or block_size)
 
 
 def block_counts(values: np.ndarray, block_size: int) -> np.ndarray:
@@ -99,8 +108,9 @@ def frame_curve(score_blocks: np.ndarray, truth: np.ndarray, block_size: int
 @functools.cache
 def code_fingerprint(stereo: str) -> str:
     """Hash of the source code a cached frame result depends on, so that results made
-    by an older ELAS, detector or metric are recomputed, not reused."""
-    packages = [Path(ground.__file__).parent, Path(__file__).parent]
+    by an older ELAS or metric are recomputed, not reused (the detector's own files:
+    :func:`bvs.eval.detectors.detector_fingerprint`, in the stamp)."""
+    packages = [Path(__file__).parent]
     from ..stereo import registry
 
     if stereo in registry.names():   # the matcher's code, as its registry entry names it
@@ -115,8 +125,10 @@ def code_fingerprint(stereo: str) -> str:
     return h.hexdigest()[:16]
 
 
-def _stamp(paths: list[Path], stereo: str = "") -> str:
-    parts = [code_fingerprint(stereo)]
+def _stamp(paths: list[Path], stereo: str = "", detector: str = "thesis") -> str:
+    from .detectors import detector_fingerprint
+
+    parts = [code_fingerprint(stereo), detector_fingerprint(detector)]
     for p in paths:
         try:
             st = os.stat(p)
@@ -147,21 +159,30 @@ def _load_cached(path: Path, stamp: str, video: str, frame: int) -> FrameResult 
     if z is None:
         return None
     metrics = dict(zip(METRIC_KEYS, (float(x) for x in z["metrics"]), strict=True))
+    fixed = z.get("fixed")
     return FrameResult(video, frame, metrics, tuple(int(x) for x in z["shape"]),
-                       z["critical"], z["positives"], z["pixels"], cached=True)
+                       z["critical"], z["positives"], z["pixels"], cached=True,
+                       block=int(z.get("block", 0)), fixed=fixed if fixed is not None and
+                       fixed.size else None)
 
 
 def _save(path: Path, res: FrameResult, stamp: str) -> None:
     cache.save_entry(path, stamp, metrics=np.array([res.metrics[k] for k in METRIC_KEYS]),
                      shape=np.array(res.shape), critical=res.critical,
-                     positives=res.positives, pixels=res.pixels)
+                     positives=res.positives, pixels=res.pixels, block=np.array(res.block),
+                     fixed=res.fixed if res.fixed is not None else np.zeros(0, np.uint8))
 
 
 def evaluate_frame(root: str | os.PathLike, video: str, frame: int, settings: Settings,
-                   cache_dir: str | os.PathLike | None = None) -> FrameResult:
-    """Evaluate one labelled frame (thesis 4.3), using and filling the cache if given."""
+                   cache_dir: str | os.PathLike | None = None,
+                   disparity_dir: str | os.PathLike | None = None) -> FrameResult:
+    """Evaluate one labelled frame (thesis 4.3), using and filling the cache if given;
+    ``disparity_dir`` keeps the disparity for other detectors (a comparison)."""
+    from .detectors import camera_for, detector_params, score_frame, shared_disparity
+
     root = Path(root)
-    stamp = _stamp(_inputs(root, video, frame, settings.stereo), settings.stereo)
+    stamp = _stamp(_inputs(root, video, frame, settings.stereo), settings.stereo,
+                   settings.detector)
     cpath = cache_path(Path(cache_dir), video, frame) if cache_dir is not None else None
     if cpath is not None:
         hit = _load_cached(cpath, stamp, video, frame)
@@ -169,16 +190,18 @@ def evaluate_frame(root: str | os.PathLike, video: str, frame: int, settings: Se
             return hit
     ds = Dataset(root)
     truth = ds.label(video, frame)
-    disparity = disparity_for(ds, video, frame, settings.stereo, settings.stereo_params)
+    disparity = shared_disparity(ds, video, frame, settings.stereo, settings.stereo_params,
+                                 disparity_dir)
     if disparity.shape != truth.shape:
         raise DatasetError(f"{layout.label_path(root, video, frame)}: label is "
                            f"{truth.shape[1]}x{truth.shape[0]} but the {settings.stereo} "
                            f"disparity is {disparity.shape[1]}x{disparity.shape[0]}")
-    r = ground.detect(disparity, settings.block_size, settings.max_deviation,
-                      settings.min_valid_fraction)
-    curve, pos, pix = frame_curve(r.critical, truth, settings.block_size)
-    res = FrameResult(video, frame, frame_metrics(curve, settings.max_deviation), r.shape,
-                      r.critical, pos, pix)
+    s = score_frame(settings.detector, detector_params(settings.detector, settings),
+                    disparity, truth, camera_for(root, settings.detector))
+    curve = confusion_curve(s["critical"], s["positives"], s["pixels"])
+    res = FrameResult(video, frame, frame_metrics(curve, s["threshold"]),
+                      (int(truth.shape[0]), int(truth.shape[1])), s["critical"],
+                      s["positives"], s["pixels"], block=s["block"], fixed=s["fixed"])
     if cpath is not None:
         _save(cpath, res, stamp)
     return res

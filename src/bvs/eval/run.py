@@ -39,8 +39,9 @@ def parse_settings(assignments: list[str] | None, stereo: str = "gt") -> dict[st
     """
     from ..parameters import parse_assignments
     from ..stereo import registry
+    from .detectors import ground_params, split_ground
 
-    sections = {"ground": ground.PARAMETERS}
+    sections = {"ground": ground_params()}
     if stereo in registry.names():
         method = registry.get(stereo)
         sections[method.section] = method.params
@@ -49,7 +50,10 @@ def parse_settings(assignments: list[str] | None, stereo: str = "gt") -> dict[st
         unavailable = {sec: f"{sec} parameters are for a stereo matcher as --stereo, not "
                        f"--stereo {stereo}" for sec in registry.sections()}
     typed = parse_assignments(assignments or (), sections, unavailable)
-    out: dict[str, Any] = dict(typed.pop("ground"))
+    by_detector = split_ground(typed.pop("ground"))
+    out: dict[str, Any] = dict(by_detector.pop("thesis", {}))
+    if by_detector:
+        out["detector_params"] = by_detector
     params = next(iter(typed.values()), {})
     if params:
         out["stereo_params"] = params
@@ -109,7 +113,9 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
              min_valid_fraction: float = ground.DEFAULT_MIN_VALID_FRACTION,
              stereo_params: dict[str, Any] | None = None, videos: list[str] | None = None,
              workers: int = 1, progress: bool = True, cache: bool = True,
-             plots: bool = True, return_frames: bool = False) -> dict[str, Any]:
+             plots: bool = True, return_frames: bool = False, detector: str = "thesis",
+             detector_params: dict[str, Any] | None = None,
+             share_disparity: bool = False) -> dict[str, Any]:
     """Evaluate the ground detection on every labelled frame of a dataset (thesis 4.3).
 
     Parameters
@@ -146,6 +152,16 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         Write the plots and examples.
     return_frames : bool
         Also return the :class:`FrameResult` list under the key ``"frames"``.
+    detector : str
+        A detector of :mod:`bvs.ground.registry` (default the thesis'); the thesis takes
+        the three settings above, any other ``detector_params`` (typed, by its parameter
+        names; its operating threshold is then the fixed threshold).
+    detector_params : dict, optional
+        Parameters of ``detector``, or ``{NAME: {...}}`` by detector (as
+        :func:`parse_settings` returns them; the entry of ``detector`` is used).
+    share_disparity : bool
+        Keep each frame's disparity under ``out/cache/disparity`` for other detectors
+        (:func:`bvs.eval.compare.compare`).
 
     Returns
     -------
@@ -162,7 +178,8 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
                                                                "max_deviation"),
                         min_valid_fraction=g["min_valid_fraction"].typed(
                             min_valid_fraction, "min_valid_fraction"),
-                        stereo_params=dict(stereo_params or {}))
+                        stereo_params=dict(stereo_params or {}),
+                        **_detector_settings(detector, detector_params))
     if settings.block_size < 2:
         raise DatasetError(f"ground.block_size must be >= 2, got {block_size}")
     root = Path(dataset)
@@ -178,8 +195,10 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         out_dir.mkdir(parents=True, exist_ok=True)
     if cache_dir is not None:
         clean_stale(cache_dir.parent)   # temporary files of crashed runs
-    jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None)
-            for v, f in tasks]
+    disparity_dir = (out_dir / "cache" / "disparity" / settings.stereo
+                     if share_disparity and out_dir is not None and cache else None)
+    jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None,
+             str(disparity_dir) if disparity_dir else None) for v, f in tasks]
     _announce_compile(stereo)
     _check_search_range(ds, tasks[0], stereo, settings.stereo_params)
     results = _run(jobs, workers, progress)
@@ -189,11 +208,12 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     if hits:
         log.info("%d of %d frames from the cache", hits, len(results))
     config = {
+        **_detector_config(settings),
         "stereo": stereo, "block_size": settings.block_size,
         "max_deviation": settings.max_deviation,
         "max_deviation_degrees": float(np.rad2deg(settings.max_deviation)),
         "min_valid_fraction": settings.min_valid_fraction,
-        "fixed_threshold": settings.max_deviation,
+        "fixed_threshold": _fixed_threshold(settings),
         "stereo_params": settings.stereo_params,
         "elas_preset": _default_preset(stereo),
         "dataset": str(root.resolve()), "videos": names, "frames": len(results),
@@ -209,6 +229,38 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     if return_frames:
         res["frames"] = results
     return res
+
+
+def _detector_settings(name: str, params: dict[str, Any] | None) -> dict[str, Any]:
+    """The ``Settings`` fields of a detector: its name and checked typed parameters."""
+    from ..ground import registry
+
+    det = registry.get(name)
+    params = dict(params or {})
+    if name in params or any(isinstance(v, dict) for v in params.values()):
+        params = params.get(name, {})          # the by-detector form of parse_settings
+    if name == "thesis":
+        if params:
+            raise DatasetError("the thesis detector's parameters are evaluate()'s "
+                               "block_size, max_deviation and min_valid_fraction")
+        return {}
+    det.resolve(params)                         # unknown names and types fail here
+    return {"detector": det.name, "detector_params": params}
+
+
+def _fixed_threshold(settings: Settings) -> float:
+    from ..ground import registry
+    from .detectors import detector_params
+
+    det = registry.get(settings.detector)
+    return det.threshold(detector_params(settings.detector, settings))
+
+
+def _detector_config(settings: Settings) -> dict[str, Any]:
+    from .detectors import detector_params
+
+    return {"detector": settings.detector,
+            "detector_params": detector_params(settings.detector, settings)}
 
 
 def _run(jobs: list[tuple], workers: int, progress: bool) -> list[FrameResult]:
@@ -254,4 +306,4 @@ def write_report(results: dict[str, Any], frames: list[FrameResult], dataset: Da
         plot_roc_pr_grid(frames, cfg["videos"], out / "plots" / "roc_pr_grid.png",
                          title=title)
         plot_examples(frames, dataset, out / "examples", cfg["block_size"],
-                      cfg["max_deviation"], title=title)
+                      cfg["fixed_threshold"], title=title)
