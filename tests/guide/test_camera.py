@@ -59,3 +59,15 @@ def test_scaled_camera_keeps_depths():
     half = cam.scaled(0.5)
     assert (half.focal_px, half.cx, half.cy) == (400.0, 256.5, 191.5)
     assert half.depth(24.0) == cam.depth(48.0) == 2.0
+
+
+def test_image_size_and_scaling_to_a_map_width(tmp_path):
+    rig = make_rig(1.0)
+    p = tmp_path / "calib.yml"
+    write_calibration(p, rig)
+    cam = Camera.from_calibration(p)
+    assert cam.image_size == (1028, 768)
+    assert cam.for_width(1028) is cam
+    half = cam.for_width(514)
+    assert half.image_size == (514, 384) and half.focal_px == pytest.approx(400.0)
+    assert Camera(1.0, 1.0, 0.0, 0.0).for_width(10).focal_px == 1.0     # size unknown

@@ -149,3 +149,20 @@ def test_guide_passes_the_frame_stamp_on(tmp_path):
     assert g.outAdvice.stamp == 123_456_789
     vis.receive()
     assert vis.stamp == 123_456_789
+
+
+def test_guide_scales_the_camera_to_the_disparity_width(tmp_path):
+    # calibration at twice the map size (StereoELAS scalingFactor = 0.5)
+    r = gs.render_scene(gs.wall(2.5, shape=SHAPE, focal=FOCAL, pitch_deg=25.0))
+    full = calib_file(tmp_path / "full.yml", (SHAPE[0] * 2, SHAPE[1] * 2), FOCAL * 2)
+    g = Guide("guide", calibrationFile=str(full))
+    feed(g, "inDisparity", r.disparity)
+    feed(g, "inMask", r.accessible)
+    g.execute()
+    assert g.camera.focal_px == pytest.approx(FOCAL)
+    assert g.outAdvice.value.free_distance_m == pytest.approx(2.5, rel=0.1)
+    fixed = Guide("guide", calibrationFile=str(full), imageScale=1.0)
+    feed(fixed, "inDisparity", r.disparity)
+    feed(fixed, "inMask", r.accessible)
+    fixed.execute()
+    assert fixed.camera.focal_px == pytest.approx(2 * FOCAL)             # as told

@@ -6,7 +6,9 @@ GroundDetector's ``outMask``::
     guide(Guide).inDisparity(elas.outL).inMask(ground.outMask).inImage(calib.out1)
 
 The camera comes from ``calibrationFile`` (CalibrationCV's file or the ``calib.yml`` of
-``bvs sim``); the previous round's advice smooths this one (docs/guidance.md).
+``bvs sim``), scaled to the disparity map's width when it differs from the calibration's
+``image_size`` (StereoELAS ``scalingFactor``) unless ``imageScale`` says otherwise;
+the previous round's advice smooths this one (docs/guidance.md).
 ``out1`` (the advice drawn on ``inImage`` or on the disparity map) is drawn only when
 something is connected to it.
 """
@@ -33,9 +35,9 @@ class Guide(bvs.Module):
     calibrationFile = bvs.Option(str, "", "calibration file of the rig (OpenCV YAML: "
                                  "CalibrationCV or bvs sim calib.yml)", mutable=False,
                                  path=True)
-    imageScale = bvs.Option(float, 1.0, "disparity map size / calibration size (0.5 when "
-                            "StereoELAS.scalingFactor = 0.5)", min=0.01, max=1.0,
-                            mutable=False)
+    imageScale = bvs.Option(float, 0.0, "disparity map size / calibration size (0: from "
+                            "the map's width and the calibration's image_size)", min=0.0,
+                            max=1.0, mutable=False)
     corridorWidth = bvs.Option(float, 0.8, "width of the corridor the user needs (m)",
                                min=0.05)
     stopDistance = bvs.Option(float, 1.5, "blocked below this free distance (m)", min=0.0)
@@ -52,7 +54,7 @@ class Guide(bvs.Module):
             raise BVSError(f"module {self.id!r} (Guide): option calibrationFile is empty; "
                            "give the rig's calibration file (e.g. data/sample/calib.yml)")
         camera = Camera.from_calibration(self.calibrationFile)
-        self.camera = camera if self.imageScale == 1.0 else camera.scaled(self.imageScale)
+        self.camera = camera if self.imageScale in (0.0, 1.0) else camera.scaled(self.imageScale)
         self.log.info("camera f = %.1f px, B = %.3f m from %s", self.camera.focal_px,
                       self.camera.baseline_m, self.calibrationFile)
 
@@ -67,6 +69,11 @@ class Guide(bvs.Module):
             return bvs.Status.NOINPUT
         if self.camera is None:
             self.setup()
+        if self.imageScale == 0.0 and self.camera.image_size is not None and \
+                np.shape(d)[1] != self.camera.image_size[0]:
+            self.camera = self.camera.for_width(np.shape(d)[1])
+            self.log.info("disparity maps are %dx%d: camera scaled to f = %.1f px",
+                          np.shape(d)[1], np.shape(d)[0], self.camera.focal_px)
         previous = self.advice if self.smoothing else None
         self.advice = advise(d, mask, self.camera, corridor_width=self.corridorWidth,
                              stop_distance=self.stopDistance, max_range=self.maxRange,
