@@ -46,3 +46,15 @@ def test_unreadable_wav_is_a_one_line_error(tmp_path):
     p.write_bytes(b"not a wav")
     with pytest.raises(BVSError, match="bad.wav: cannot read WAV"):
         read_wav(p)
+
+
+def test_mix_wavs_speech_and_sonification(tmp_path):
+    from bvs.guide.audio import mix_wavs
+
+    speech = write_wav(tmp_path / "speech.wav", np.full(22050, 0.8, np.float32), 22050)
+    sound = write_wav(tmp_path / "sound.wav", np.full((88200, 2), 0.6, np.float32), 44100)
+    mixed, rate = read_wav(mix_wavs([speech, sound], tmp_path / "mix.wav"))
+    assert rate == 44100 and mixed.shape == (88200, 2)
+    assert np.abs(mixed).max() <= 1.0                       # 0.8 + 0.6 scaled, no clipping
+    assert mixed[1000, 0] == pytest.approx(1.0, abs=1e-3)
+    assert mixed[-1000, 0] == pytest.approx(0.6 / 1.4, abs=1e-3)

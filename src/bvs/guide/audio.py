@@ -15,8 +15,8 @@ import numpy as np
 
 from ..errors import BVSError
 
-__all__ = ["WavWriter", "live_output_available", "mix_into", "play", "read_wav", "resample",
-           "write_wav"]
+__all__ = ["WavWriter", "live_output_available", "mix_into", "mix_wavs", "play", "read_wav",
+           "resample", "write_wav"]
 
 
 def _to_int16(audio: np.ndarray) -> bytes:
@@ -112,6 +112,35 @@ def mix_into(track: np.ndarray, clip: np.ndarray, start: int) -> np.ndarray:
         clip = clip[:, None]
     track[start:end] += clip
     return track
+
+
+def mix_wavs(paths, out: str | os.PathLike, sample_rate: int = 44100,
+             gains=None) -> Path:
+    """Mix WAV files (e.g. the speech and the sonification of one session) into one stereo
+    WAV at ``sample_rate``: mono files go to both ears, the result is as long as the
+    longest input and is scaled down only if it would clip.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> a = write_wav(d + "/a.wav", np.full(8000, 0.5), 8000)
+    >>> b = write_wav(d + "/b.wav", np.full((4000, 2), 0.25), 16000)
+    >>> m, rate = read_wav(mix_wavs([a, b], d + "/m.wav", 16000))
+    >>> m.shape, rate, round(float(m[0, 0]), 2), round(float(m[-1, 1]), 2)
+    ((16000, 2), 16000, 0.75, 0.5)
+    """
+    gains = [1.0] * len(paths) if gains is None else list(gains)
+    track = np.zeros((0, 2), np.float32)
+    for path, gain in zip(paths, gains):
+        audio, rate = read_wav(path)
+        if audio.ndim == 1:
+            audio = np.stack([audio, audio], 1)
+        track = mix_into(track, gain * resample(audio[:, :2], rate, sample_rate), 0)
+    peak = float(np.abs(track).max()) if len(track) else 0.0
+    if peak > 1.0:
+        track /= peak
+    return write_wav(out, track, sample_rate)
 
 
 def live_output_available() -> tuple[bool, str]:
