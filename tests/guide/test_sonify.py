@@ -96,3 +96,19 @@ def test_chunks_join_without_clicks():
 def test_bad_mapping_is_rejected():
     with pytest.raises(ValueError, match="distance_cue"):
         SonifyMapping(distance_cue="colour")
+
+
+@pytest.mark.parametrize("heading", [-40.0, -15.0, 20.0, 45.0])
+def test_binaural_delay_and_level_follow_the_heading(heading):
+    from bvs.guide.sonify import interaural_delay_s
+
+    m = SonifyMapping(distance_cue="pitch", spatial="binaural")
+    x = sound(make_advice(6.0, heading), 0.5, m).astype(np.float64)
+    left, right = x[:, 0], x[:, 1]
+    near, far = (right, left) if heading > 0 else (left, right)
+    assert (near ** 2).sum() > 1.5 * (far ** 2).sum()
+    lags = np.arange(-40, 41)
+    # the far ear hears the same tone later: its best match is the near ear shifted
+    score = [np.dot(near[100:-100], np.roll(far, -k)[100:-100]) for k in lags]
+    lag = lags[int(np.argmax(score))]
+    assert lag == pytest.approx(abs(interaural_delay_s(heading)) * RATE, abs=1.5)

@@ -3,8 +3,13 @@
 Default mapping (all configurable through :class:`SonifyMapping`; Hu et al. 2020 found no
 single mapping that suited every user):
 
-* **direction**: equal-power stereo pan of the heading, ``p = heading / max_heading_deg``
-  clipped to ``[-1, 1]``, gains ``L = cos((p + 1)·π/4)``, ``R = sin((p + 1)·π/4)``;
+* **direction**: ``spatial = "pan"`` (default) - equal-power stereo pan of the heading,
+  ``p = heading / max_heading_deg`` clipped to ``[-1, 1]``, gains ``L = cos((p + 1)·π/4)``,
+  ``R = sin((p + 1)·π/4)``; or ``"binaural"`` - the sound placed at the heading's azimuth
+  ``θ`` for headphones by an interaural time difference (Woodworth's spherical head,
+  ``ITD = a/c·(θ + sin θ)``, ``a`` = 8.75 cm, ``c`` = 343 m/s: at most 0.66 ms) and a level
+  difference of ``BINAURAL_ILD_DB``·|sin θ| at the far ear (a simple model, not a measured
+  HRTF);
 * **free distance**: ``distance_cue = "pulse"`` - a ``tone_hz`` tone pulsed at a rate from
   ``pulse_near_hz`` (at the stop distance) to ``pulse_far_hz`` (at ``max_range``), or
   ``"pitch"`` - a continuous tone from ``pitch_near_hz`` to ``pitch_far_hz``; both are
@@ -26,10 +31,14 @@ import numpy as np
 
 from .advice import Advice
 
-__all__ = ["DISTANCE_CUES", "SonifyMapping", "SonifyPhase", "distance_value", "pan_gains",
-           "render"]
+__all__ = ["DISTANCE_CUES", "SPATIAL", "SonifyMapping", "SonifyPhase", "distance_value",
+           "interaural_delay_s", "pan_gains", "render"]
 
 DISTANCE_CUES = ("pulse", "pitch")
+SPATIAL = ("pan", "binaural")
+HEAD_RADIUS_M = 0.0875
+SPEED_OF_SOUND = 343.0
+BINAURAL_ILD_DB = 10.0
 
 
 @dataclass(frozen=True)
@@ -48,11 +57,15 @@ class SonifyMapping:
     stop_rate_hz: float = 6.0
     volume: float = 0.5
     stop_volume: float = 0.8
+    spatial: str = "pan"
 
     def __post_init__(self) -> None:
         if self.distance_cue not in DISTANCE_CUES:
             raise ValueError(f"sonify: distance_cue must be one of {', '.join(DISTANCE_CUES)}, "
                              f"got {self.distance_cue!r}")
+        if self.spatial not in SPATIAL:
+            raise ValueError(f"sonify: spatial must be one of {', '.join(SPATIAL)}, "
+                             f"got {self.spatial!r}")
 
 
 @dataclass(frozen=True)
@@ -74,6 +87,18 @@ def pan_gains(heading_deg: float, max_heading_deg: float = 45.0) -> tuple[float,
     p = max(-1.0, min(1.0, heading_deg / max_heading_deg))
     a = (p + 1.0) * math.pi / 4.0
     return math.cos(a), math.sin(a)
+
+
+def interaural_delay_s(azimuth_deg: float) -> float:
+    """Woodworth's interaural time difference of a source at ``azimuth_deg`` (right > 0).
+
+    Examples
+    --------
+    >>> round(interaural_delay_s(90.0) * 1e3, 3), interaural_delay_s(0.0)
+    (0.656, 0.0)
+    """
+    a = math.radians(max(-90.0, min(90.0, azimuth_deg)))
+    return HEAD_RADIUS_M / SPEED_OF_SOUND * (a + math.sin(a))
 
 
 def distance_value(distance_m: float, near_m: float, far_m: float, near_value: float,
@@ -121,19 +146,32 @@ def render(advice: Advice, n_samples: int, sample_rate: int = 44100,
     if mapping.distance_cue == "pitch":
         freq = distance_value(advice.free_distance_m, near, far, mapping.pitch_near_hz,
                               mapping.pitch_far_hz)
-        env = np.ones(n_samples)
         rate = 0.0
     else:
         freq = mapping.tone_hz
         rate = distance_value(advice.free_distance_m, near, far, mapping.pulse_near_hz,
                               mapping.pulse_far_hz)
-        p = (phase.pulse + rate * t) % 1.0
-        ramp = min(0.25 * mapping.pulse_duty, 0.004 * rate)   # 4 ms edges: no clicks
-        env = np.clip(np.minimum(p, mapping.pulse_duty - p) / max(ramp, 1e-9), 0.0, 1.0)
-    cyc = phase.tone + freq * t
-    mono = mapping.volume * env * np.sin(2 * np.pi * cyc)
-    gl, gr = pan_gains(advice.heading_deg, mapping.max_heading_deg)
-    audio = np.stack([gl * mono, gr * mono], 1).astype(np.float32)
+
+    def signal(tt):
+        if rate == 0.0:
+            env = np.ones(len(tt))
+        else:
+            p = (phase.pulse + rate * tt) % 1.0
+            ramp = min(0.25 * mapping.pulse_duty, 0.004 * rate)   # 4 ms edges: no clicks
+            env = np.clip(np.minimum(p, mapping.pulse_duty - p) / max(ramp, 1e-9), 0.0, 1.0)
+        return mapping.volume * env * np.sin(2 * np.pi * (phase.tone + freq * tt))
+
+    if mapping.spatial == "binaural":
+        itd = interaural_delay_s(advice.heading_deg)
+        far_gain = 10.0 ** (-BINAURAL_ILD_DB * abs(math.sin(math.radians(
+            max(-90.0, min(90.0, advice.heading_deg))))) / 20.0)
+        near_ear, far_ear = signal(t), far_gain * signal(t - abs(itd))
+        left, right = (far_ear, near_ear) if itd > 0 else (near_ear, far_ear)
+        audio = np.stack([left, right], 1).astype(np.float32)
+    else:
+        mono = signal(t)
+        gl, gr = pan_gains(advice.heading_deg, mapping.max_heading_deg)
+        audio = np.stack([gl * mono, gr * mono], 1).astype(np.float32)
     new = SonifyPhase(float((phase.tone + freq * n_samples / sample_rate) % 1.0),
                       float((phase.pulse + rate * n_samples / sample_rate) % 1.0))
     return audio, new

@@ -4,8 +4,9 @@ A thin adapter over :func:`bvs.guide.sonify.render`::
 
     sonify(Sonify).inAdvice(guide.outAdvice)
 
-Each advice becomes ``1 / frameRate`` seconds of stereo sound: the pan follows the
-heading, the pulse rate (``distanceCue = pulse``) or the pitch (``pitch``) the free
+Each advice becomes ``1 / frameRate`` seconds of stereo sound: the pan (or, with
+``spatial = binaural``, an interaural time and level difference) follows the heading,
+the pulse rate (``distanceCue = pulse``) or the pitch (``pitch``) the free
 distance, and a distinct alarm plays while blocked. The sound goes to ``wavFile``
 (written as it comes) and, with ``play``, to the audio device when one exists.
 """
@@ -17,7 +18,7 @@ import numpy as np
 import bvs
 from bvs.guide import Advice
 from bvs.guide import audio as guide_audio
-from bvs.guide.sonify import DISTANCE_CUES, SonifyMapping, SonifyPhase, render
+from bvs.guide.sonify import DISTANCE_CUES, SPATIAL, SonifyMapping, SonifyPhase, render
 
 
 class Sonify(bvs.Module):
@@ -28,6 +29,8 @@ class Sonify(bvs.Module):
 
     distanceCue = bvs.Option(str, "pulse", "free distance as pulse rate or pitch",
                              choices=DISTANCE_CUES)
+    spatial = bvs.Option(str, "pan", "direction as stereo pan, or binaural (ITD + ILD "
+                         "for headphones; not a measured HRTF)", choices=SPATIAL)
     maxHeadingDegrees = bvs.Option(float, 45.0, "heading panned fully to one side (deg)",
                                    min=1.0)
     toneHz = bvs.Option(float, 660.0, "tone of the pulses (Hz)", min=20.0)
@@ -59,7 +62,7 @@ class Sonify(bvs.Module):
         return SonifyMapping(self.distanceCue, self.maxHeadingDegrees, self.toneHz,
                              self.pulseNearHz, self.pulseFarHz, pitch_near_hz=self.pitchNearHz,
                              pitch_far_hz=self.pitchFarHz, volume=self.volume,
-                             stop_volume=self.stopVolume)
+                             stop_volume=self.stopVolume, spatial=self.spatial)
 
     def setup(self) -> None:
         self._setup_done = True
