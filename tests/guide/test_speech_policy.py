@@ -69,3 +69,9 @@ def test_early_alerts_are_not_given():
     # sparse feedback: an obstacle 5 m away is not announced (alert distance 3 m)
     assert state_of(make_advice(5.0)) == ("clear",)
     assert state_of(make_advice(5.0), SpeechPolicy(alert_distance=6.0)) == ("obstacle", 5)
+
+
+def test_messages_in_german():
+    policy = SpeechPolicy(language="de")
+    said = speak([make_advice(10.0)] * 50 + [make_advice(2.2)] * 50 + [make_advice(1.0)], policy)
+    assert [m for _, m in said] == ["Weg frei", "Hindernis in 2 Metern", "halt"]

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 from .advice import Advice
 
-__all__ = ["SpeechPolicy", "SpeechState", "message_for", "next_message", "state_of"]
+__all__ = ["MESSAGES", "SpeechPolicy", "SpeechState", "message_for", "next_message",
+           "state_of"]
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,7 @@ class SpeechPolicy:
     min_interval_s: float = 3.0
     alert_distance: float = 3.0
     keep_side_deg: float = 15.0
+    language: str = "en"
 
 
 @dataclass(frozen=True)
@@ -70,20 +72,32 @@ def state_of(advice: Advice, policy: SpeechPolicy = SpeechPolicy()) -> tuple:
     return ("clear",)
 
 
-def message_for(key: tuple) -> str:
-    """The words of a state key.
+#: The messages per language (the part of an espeak-ng voice name before "-"); others: en.
+MESSAGES = {
+    "en": {"stop": "stop", "clear": "path clear", "keep left": "keep left",
+           "keep right": "keep right", "obstacle": ("obstacle ahead, {n} metres",
+                                                    "obstacle ahead, 1 metre")},
+    "de": {"stop": "halt", "clear": "Weg frei", "keep left": "links halten",
+           "keep right": "rechts halten", "obstacle": ("Hindernis in {n} Metern",
+                                                       "Hindernis in einem Meter")},
+}
+
+
+def message_for(key: tuple, language: str = "en") -> str:
+    """The words of a state key in ``language`` (``en``, ``de``; others fall back to en).
 
     Examples
     --------
     >>> message_for(("obstacle", 2)), message_for(("obstacle", 1)), message_for(("stop",))
     ('obstacle ahead, 2 metres', 'obstacle ahead, 1 metre', 'stop')
+    >>> message_for(("obstacle", 3), "de-DE"), message_for(("clear",), "fr")
+    ('Hindernis in 3 Metern', 'path clear')
     """
+    words = MESSAGES.get(language.split("-")[0].split("+")[0].lower(), MESSAGES["en"])
     if key[0] == "obstacle":
-        n = key[1]
-        return f"obstacle ahead, {n} metre{'s' if n != 1 else ''}"
-    if key[0] == "clear":
-        return "path clear"
-    return key[0]
+        many, one = words["obstacle"]
+        return one if key[1] == 1 else many.format(n=key[1])
+    return words[key[0]]
 
 
 def next_message(advice: Advice, now_s: float, state: SpeechState = SpeechState(),
@@ -117,7 +131,7 @@ def next_message(advice: Advice, now_s: float, state: SpeechState = SpeechState(
     key = state_of(advice, policy)
     if key == state.key:
         return None, state
-    message = message_for(key)
+    message = message_for(key, policy.language)
     since = now_s - state.time_s
     if key[0] != "stop" and since < policy.min_interval_s:
         return None, state          # held back: spoken later if the state still holds

@@ -37,8 +37,8 @@ class Speech(bvs.Module):
     inAdvice = bvs.Input(Advice, doc="bvs.guide.Advice (Guide.outAdvice)")
     outMessage = bvs.Output(str, doc="the message spoken this round (only when one is)")
 
-    language = bvs.Option(str, "en", "espeak-ng language/voice (en, en-gb, en-us, ...)",
-                          mutable=False)
+    language = bvs.Option(str, "en", "espeak-ng language/voice (en, en-gb, de, ...); the "
+                          "messages are in English or German (de)", mutable=False)
     voice = bvs.Option(str, "", "espeak-ng voice variant (e.g. f3, m2; empty: default)",
                        mutable=False)
     rate = bvs.Option(int, 170, "words per minute", min=80, max=450, mutable=False)
@@ -84,7 +84,8 @@ class Speech(bvs.Module):
 
     @property
     def policy(self) -> SpeechPolicy:
-        return SpeechPolicy(self.minInterval, self.alertDistance, self.keepSideDegrees)
+        return SpeechPolicy(self.minInterval, self.alertDistance, self.keepSideDegrees,
+                            self.language)
 
     def clip(self, message: str) -> np.ndarray:
         """The spoken message at ``SPEECH_RATE`` (cached per text)."""
