@@ -126,7 +126,8 @@ def test_cli_list(capsys):
     capsys.readouterr()
     assert main(["sim", "--list"]) == 0
     out = capsys.readouterr().out
-    assert out.count("\n") == 20 and "sidewalk_leveled" in out and "Flower-box" in out
+    # the 20 thesis videos, then the 5 guidance walks (issue 12)
+    assert out.count("\n") == 25 and "sidewalk_leveled" in out and "Flower-box" in out
 
 
 def test_cli_in_a_fresh_process_gives_the_same_bytes_as_the_api(tmp_path):

@@ -1,4 +1,5 @@
-"""The 20 named synthetic walks, mirroring the Flower-Box videos of thesis figure 4.4.
+"""The 20 named synthetic walks, mirroring the Flower-Box videos of thesis figure 4.4,
+and the guidance walks of :mod:`bvs.sim.guidance_walks` (registered after them).
 
 Each builder takes a seeded ``numpy.random.Generator`` and returns the scene and the
 camera walk. Positions of parked cars, bicycles, poles and the like are jittered by the
@@ -487,6 +488,8 @@ class SceneInfo:
     description: str
     builder: Callable
     thesis_frames: int = 0  # length of the Flower-Box video (thesis figure 4.4)
+    #: a guidance walk (bvs.sim.guidance_walks): labelled on every frame, not in "all"
+    guidance: bool = False
 
 
 _TABLE = [
@@ -539,9 +542,17 @@ THESIS_FRAMES = {
     "sidewalk_2": 578, "sidewalk_leveled": 630, "sign": 137, "street": 490,
 }
 
-#: folder name -> :class:`SceneInfo`, in the order of thesis figure 4.4
+#: folder name -> :class:`SceneInfo`: the 20 videos in the order of thesis figure 4.4,
+#: then the guidance walks (``guidance=True``)
 SCENES: dict[str, SceneInfo] = {n: SceneInfo(n, d, s, b, THESIS_FRAMES[n])
                                 for n, d, s, b in _TABLE}
+
+from .guidance_walks import GUIDANCE_TABLE  # noqa: E402  (it uses the helpers above)
+
+SCENES.update({n: SceneInfo(n, d, s, b, 0, guidance=True) for n, d, s, b in GUIDANCE_TABLE})
+#: the 20 thesis videos (``--videos all``) and the guidance walks (``--videos guidance``)
+THESIS_VIDEOS = [n for n, info in SCENES.items() if not info.guidance]
+GUIDANCE_WALKS = [n for n, info in SCENES.items() if info.guidance]
 
 
 def resolve_name(name: str) -> str:

@@ -28,7 +28,8 @@ from ..dataset import layout
 from ..errors import BVSError
 from .camera import Rig
 from .frame import SUPERSAMPLE, _rig, render_frame
-from .scenes import SCENES, resolve_name
+from .guidance_walks import WALK_FRAMES
+from .scenes import GUIDANCE_WALKS, SCENES, THESIS_VIDEOS, resolve_name
 
 
 def _skew(t: np.ndarray) -> np.ndarray:
@@ -90,9 +91,10 @@ def _write_all(files) -> None:
 
 
 def frame_counts(names: list[str], frames: int | str) -> dict[str, int]:
-    """Frames to render per video: ``frames`` for each, or the thesis lengths (``"thesis"``)."""
+    """Frames to render per video: ``frames`` for each, or the thesis lengths (``"thesis"``;
+    a guidance walk then gets its own length, 90 frames)."""
     if isinstance(frames, str) and frames.strip().lower() == "thesis":
-        return {n: SCENES[n].thesis_frames for n in names}
+        return {n: SCENES[n].thesis_frames or WALK_FRAMES for n in names}
     try:
         n = int(frames)
     except (TypeError, ValueError):
@@ -103,15 +105,19 @@ def frame_counts(names: list[str], frames: int | str) -> dict[str, int]:
 
 
 def parse_videos(videos) -> list[str]:
-    """Folder names from ``None``/``"all"``, a comma-separated string or a list of names."""
+    """Folder names from ``None``/``"all"``, a comma-separated string or a list of names.
+
+    ``all`` stands for the 20 thesis videos, ``guidance`` for the guidance walks.
+    """
     if videos is None or videos == "all" or videos == ["all"]:
-        return list(SCENES)
+        return list(THESIS_VIDEOS)
     if isinstance(videos, str):
         videos = [v for v in videos.split(",") if v.strip()]
+    groups = {"all": THESIS_VIDEOS, "guidance": GUIDANCE_WALKS}
     out = []
     for v in videos:
-        if v.strip().lower() == "all":
-            out.extend(n for n in SCENES if n not in out)
+        if v.strip().lower() in groups:
+            out.extend(n for n in groups[v.strip().lower()] if n not in out)
             continue
         try:
             n = resolve_name(v)
@@ -132,7 +138,8 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
     outdir : path
         Dataset directory (created).
     videos : None, "all", str or list of str
-        Folder or display names (comma-separated in a string); ``None``/``"all"`` = all 20.
+        Folder or display names (comma-separated in a string); ``None``/``"all"`` = the 20
+        thesis videos, ``"guidance"`` = the guidance walks.
     frames : int or "thesis"
         Frames per video (15 frames/s); ``"thesis"`` gives each video the length of its
         Flower-Box original (figure 4.4: 137 to 884 frames, 7789 in all).
@@ -146,7 +153,8 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
         Anti-aliasing, ``supersample²`` rays per pixel (default 2; 1 = one ray through
         the pixel centre). Ground truth always comes from the pixel-centre ray.
     label_start, label_step : int
-        Labelled frames are ``label_start, label_start + label_step, ...`` (thesis 4.2.2).
+        Labelled frames are ``label_start, label_start + label_step, ...`` (thesis 4.2.2);
+        the guidance walks are labelled on every frame.
     progress : bool
         Show a tqdm progress bar.
 
@@ -190,7 +198,8 @@ def generate(outdir: str | os.PathLike, videos=None, frames: int | str = 90, sca
                 files = [(layout.left_path(out, name, k), f.left),
                          (layout.right_path(out, name, k), f.right),
                          (layout.gt_disparity_path(out, name, k), disparity_png(f.disparity))]
-                if k >= label_start and (k - label_start) % label_step == 0:
+                if SCENES[name].guidance or (k >= label_start
+                                             and (k - label_start) % label_step == 0):
                     files.append((layout.label_path(out, name, k), f.label))
                 if pending is not None:
                     pending.result()
