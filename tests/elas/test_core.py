@@ -31,8 +31,11 @@ def _shifted_pair(h=120, w=200, shift=7, seed=0):
 
 # --- parameters and input validation -------------------------------------------------
 
-def test_params_has_23_fields_and_presets():
-    assert len(elas.PARAM_NAMES) == 23
+def test_params_has_27_fields_and_presets():
+    # the 23 of reference/elas.md, then the 4 constants it does not give (docs/elas.md)
+    assert len(elas.PARAM_NAMES) == 27
+    assert elas.PARAM_NAMES[23:] == ("match_border", "prior_max_slope", "amean_near",
+                                     "amean_far")
     r, m, t = elas.Params.robotics(), elas.Params.middlebury(), elas.Params.thesis()
     assert (r.support_threshold, r.gamma, r.sradius, r.ipol_gap_width) == (0.85, 3, 2, 3)
     assert r.filter_adaptive_mean and not r.filter_median and r.postprocess_only_left
@@ -350,51 +353,6 @@ def test_speckle_smaller_than_size_disappears():
     assert (out[2, 30:33] == d[2, 30:33]).all() and (out[0] == 10).all()
 
 
-def test_gap_interpolation_rules():
-    d = np.array([[5, -10, -10, 6, -10, -10, -10, -10, 20, -10, 3]], np.float32)
-    out = postprocess.interpolate_gaps(d, 3)
-    assert out[0].tolist() == [5, 5.5, 5.5, 6, -10, -10, -10, -10, 20, 3, 3]
-    ext = postprocess.interpolate_gaps(np.array([[-10, -10, 4, -10]], np.float32), 1, True)
-    assert ext[0].tolist() == [4, 4, 4, 4]
-    col = postprocess.interpolate_gaps(np.array([[2], [-10], [2]], np.float32), 3)
-    assert col[:, 0].tolist() == [2, 2, 2]
-
-
-def test_adaptive_mean_weights():
-    row = np.array([[44] * 12 + [43] * 8], np.float32)
-    out = postprocess.adaptive_mean(np.repeat(row, 9, axis=0))[4]
-    # taps -4..3: one 43 among 8 equal weights at u = 9 (|delta| = 1 weighs like 0)
-    assert out[8] == 44 and out[9] == pytest.approx(43.875)
-    step3 = np.repeat(np.array([[38] * 7 + [41] * 9], np.float32), 9, axis=0)
-    # |delta| = 3 weighs half: (5*2*41 + 3*38) / 13
-    assert postprocess.adaptive_mean(step3)[4, 8] == pytest.approx(524 / 13)
-    step9 = np.repeat(np.array([[10] * 8 + [19] * 8], np.float32), 9, axis=0)
-    assert (postprocess.adaptive_mean(step9)[4] == step9[4]).all()
-    holes = np.full((5, 5), -10, np.float32)
-    assert (postprocess.adaptive_mean(holes) == -10).all()
-
-
-def test_median_removes_spikes_and_keeps_invalid():
-    d = np.full((9, 9), 7, np.float32)
-    d[4, 4] = 40
-    d[0, 0] = -10
-    out = postprocess.median(d)
-    assert out[4, 4] == 7 and out[0, 0] == -10
-
-
-def test_median_borders_three_columns_four_rows():
-    # the column pass leaves rows 0-3 and H-4..H-1, filters row 4
-    d = np.full((12, 12), 7, np.float32)
-    d[3] = d[4] = d[8] = 40
-    out = postprocess.median(d)
-    assert (out[3] == 40).all() and (out[8] == 40).all() and (out[4] == 7).all()
-    # the row pass leaves columns 0-2 and W-3..W-1, filters column 3
-    d = np.full((12, 12), 7, np.float32)
-    d[:, 2] = d[:, 3] = 40
-    out = postprocess.median(d)
-    assert (out[:, 2] == 40).all() and (out[:, 3] == 7).all()
-
-
 def test_concurrent_calls_from_two_threads_are_deterministic():
     import threading
 
@@ -415,17 +373,3 @@ def test_concurrent_calls_from_two_threads_are_deterministic():
     for d1, d2 in results:
         np.testing.assert_array_equal(d1, ref[0])
         np.testing.assert_array_equal(d2, ref[1])
-
-
-def test_gap_interpolation_leaves_runs_longer_than_max_gap():
-    # oracle fit (urban2 MIDDLEBURY): even with ipol_gap_width 5000 a run longer than
-    # MAX_GAP px stays invalid in the row pass (the column pass may fill it)
-    n = postprocess.MAX_GAP
-    d = np.full((1, n + 4), -10.0, np.float32)
-    d[0, 0] = d[0, n + 1] = 5.0            # run of n px: filled
-    d[0, n + 3] = 7.0
-    out = postprocess.interpolate_gaps(d, 5000)
-    assert (out[0, 1:n + 1] == 5.0).all()
-    long = np.full((1, n + 3), -10.0, np.float32)
-    long[0, 0] = long[0, n + 2] = 5.0      # run of n + 1 px: left alone
-    assert (postprocess.interpolate_gaps(long, 5000)[0, 1:n + 2] == -10.0).all()

@@ -9,10 +9,11 @@ over the plane candidates ``|d - d_p| <= max(ceil(sigma*sradius), 2)`` around th
 truncated plane disparity ``d_p = int(a*u + b*v + c)`` (float32; prior added) and the grid-vector
 candidates of the pixel's cell outside that window (no prior). This is the paper's
 energy (eq. 6) divided by beta with its constant removed; the prior is an integer table
-(truncated towards zero), so costs compare exactly. A plane steeper than ``MAX_SLOPE``
+(truncated towards zero), so costs compare exactly. A plane this steep
 along the rows, in this image's coordinates or the other image's, gets no prior: its
-plane candidates cost the descriptor SAD alone. Pixels and match targets closer than
-``WINDOW`` px to the left/right image border are not matched (measured on the oracle).
+plane candidates cost the descriptor SAD alone (``Params.prior_max_slope``). Pixels and
+match targets closer than ``Params.match_border`` px to the left/right image border are
+not matched (both measured on the oracle: reference behaviour).
 """
 
 from __future__ import annotations
@@ -23,12 +24,6 @@ import numba as nb
 import numpy as np
 
 from ._simd import sad16
-
-#: planes steeper than this along the rows (|a|, px per px, in either image's coordinates)
-#: get no prior: their plane candidates cost the descriptor SAD alone (measured on the oracle)
-MAX_SLOPE = 0.7
-#: pixels u and match targets u -+ d must satisfy WINDOW <= . < W - WINDOW
-WINDOW = 2
 
 
 @nb.njit(nogil=True, cache=True)
@@ -87,7 +82,7 @@ def rasterize(verts, triangles, width: int, height: int, out=None) -> np.ndarray
 
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dmin, dmax,
-           radius, prior, match_texture, sub, out):
+           radius, prior, match_texture, sub, border, max_slope, out):
     h, w, _ = src.shape
     oh, ow = out.shape
     steep = np.empty(planes.shape[0], np.bool_)
@@ -95,7 +90,7 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
         # the same plane in the other image's columns u' = u + sign*d has slope a / (1 + sign*a)
         a = planes[t, 0]
         den = 1.0 + sign * a
-        steep[t] = abs(a) >= MAX_SLOPE or den == 0.0 or abs(a / den) >= MAX_SLOPE
+        steep[t] = abs(a) >= max_slope or den == 0.0 or abs(a / den) >= max_slope
     for ov in nb.prange(oh):
         v = ov * sub
         row = v * w
@@ -103,7 +98,7 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
             out[ov, ou] = -10.0
             u = ou * sub
             t = tri[v, u]
-            if t < 0 or u < WINDOW or u >= w - WINDOW:
+            if t < 0 or u < border or u >= w - border:
                 continue
             if match_texture > 0 and tex[v, u] < match_texture:
                 continue
@@ -127,7 +122,7 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
                 if lo <= d <= hi:  # tested below, with the prior
                     continue
                 ut = u + sign * d
-                if ut < WINDOW or ut >= w - WINDOW:
+                if ut < border or ut >= w - border:
                     continue
                 c = np.int64(sad16(src, ia, dst, (row + ut) * 16))
                 if c < best:
@@ -136,7 +131,7 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
             use_prior = not steep[t]
             for d in range(lo, hi + 1):
                 ut = u + sign * d
-                if ut < WINDOW or ut >= w - WINDOW:
+                if ut < border or ut >= w - border:
                     continue
                 c = np.int64(sad16(src, ia, dst, (row + ut) * 16))
                 if use_prior:
@@ -176,5 +171,6 @@ def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, grid_vector, pa
     cand, counts, gw, gh = grid_vector
     _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float32),
            cand, counts, gw, gh, params.grid_size, 1 if right else -1, params.disp_min,
-           params.disp_max, radius, prior_table(params, radius), params.match_texture, sub, out)
+           params.disp_max, radius, prior_table(params, radius), params.match_texture, sub,
+           params.match_border, params.prior_max_slope, out)
     return out

@@ -169,7 +169,7 @@ def _match(left, right, p, t):
             d = postprocess.interpolate_gaps(d, p.ipol_gap_width, p.add_corners)
         if p.filter_adaptive_mean:
             with t("adaptive mean"):
-                d = postprocess.adaptive_mean(d)
+                d = postprocess.adaptive_mean(d, p.amean_near, p.amean_far)
         if p.filter_median:
             with t("median"):
                 d = postprocess.median(d)

@@ -65,6 +65,18 @@ class Params:
     filter_adaptive_mean: bool = _p(True, "final adaptive mean filter")
     postprocess_only_left: bool = _p(True, "skip post-processing of the right map")
     subsampling: bool = _p(False, "match every second pixel and row (half size)")
+    # Constants reference/elas.md does not give (or gives differently), with provenance.
+    # "reference behaviour": read off libelas' outputs in shared/data/elas (both sets);
+    # evidence in docs/elas.md. None of them is fitted to the oracle.
+    match_border: int = _p(2, "pixels and match targets closer than this to the left/right "
+                              "border are not matched (px; reference behaviour)")
+    prior_max_slope: float = _p(0.7, "planes this steep along the rows, in either image, get "
+                                     "no prior (reference/elas.md's 0.7; row slope only: "
+                                     "reference behaviour)")
+    amean_near: float = _p(2.0, "adaptive-mean neighbours closer than this (px) weigh 2 "
+                                "(reference behaviour; reference/elas.md's 4-|d| does not fit)")
+    amean_far: float = _p(8.0, "adaptive-mean neighbours closer than this (px) weigh 1, "
+                               "farther ones 0 (reference behaviour)")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -75,6 +87,8 @@ class Params:
         for name in ("candidate_stepsize", "grid_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"ELAS parameter {name} must be >= 1")
+        if self.match_border < 0:
+            raise ValueError("ELAS parameter match_border must be >= 0")
         if self.beta <= 0 or self.sigma <= 0 or self.gamma <= 0:
             raise ValueError("ELAS parameters beta, gamma and sigma must be > 0")
 

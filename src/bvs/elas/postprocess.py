@@ -10,13 +10,10 @@ import numba as nb
 import numpy as np
 
 INVALID = np.float32(-10.0)
-#: interior invalid runs longer than this (px) stay unfilled by gap interpolation, even with
-#: MIDDLEBURY's ``ipol_gap_width`` 5000. Fitted on the oracle, not from the spec: urban2
-#: MIDDLEBURY leaves a 470 px and a 590 px run of rows 4 and 3 to the column pass while
-#: it fills a 57 px run; aloe fills a run of about 360 px. Caps from 375 to 410 give the
-#: same 20 maps (agreement of urban2 D1 99.18 -> 99.33 %, within 3 px 99.45 -> 99.61 %),
-#: none lower; 360 lowers aloe, 420 urban2 D2. ROBOTICS (``ipol_gap_width`` 3) is unaffected.
-MAX_GAP = 400
+#: rows (horizontal passes) and columns (vertical passes) next to the border that the
+#: adaptive mean and the median leave out of their temporary map (reference behaviour,
+#: ``shared/data/elas/set2/README.md``): those entries stay 0 and enter the other pass.
+FILTER_BORDER = 3
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
@@ -119,7 +116,7 @@ def remove_speckles(d: np.ndarray, sim_threshold: float, size: int) -> np.ndarra
 
 @nb.njit(nogil=True, cache=True, inline="always")
 def _fill_line(line, n, width, extrapolate):
-    # interior gaps
+    # interior runs of at most ``width`` px, however long ``width`` is
     last = -1
     for i in range(n):
         if line[i] >= 0:
@@ -131,12 +128,13 @@ def _fill_line(line, n, width, extrapolate):
                     line[j] = f
             last = i
     if extrapolate and last >= 0:
+        # border runs: at most ``width`` px outward from the first / last valid pixel
         first = 0
         while line[first] < 0:
             first += 1
-        for j in range(first):
+        for j in range(max(0, first - width), first):
             line[j] = line[first]
-        for j in range(last + 1, n):
+        for j in range(last + 1, min(n, last + 1 + width)):
             line[j] = line[last]
 
 
@@ -155,127 +153,150 @@ def _gaps(d, width, extrapolate):
 def interpolate_gaps(d: np.ndarray, gap_width: int, extrapolate: bool = False) -> np.ndarray:
     """Stage 12: fill invalid runs of at most ``gap_width`` pixels, rows then columns.
 
-    A run between valid values a and b becomes (a+b)/2 when |a - b| < 3, else min(a, b).
-    With ``extrapolate`` (``add_corners``) the runs at the image border take the value of
-    the nearest valid pixel. Interior runs longer than ``MAX_GAP`` px are never filled,
-    whatever ``gap_width`` says (see :data:`MAX_GAP`).
+    A run between valid values a and b becomes (a+b)/2 when |a - b| < 3, else min(a, b),
+    whatever its length (MIDDLEBURY's 5000 fills every interior run; reference behaviour,
+    ``shared/data/elas/set2/README.md``). With ``extrapolate`` (``add_corners``) the
+    ``gap_width`` pixels next to the first and last valid pixel of a line take its value
+    (border runs longer than ``gap_width`` keep their outer part invalid, as the thesis
+    preset's references show: ``gap_width`` 30 leaves the columns ``0 .. first - 31``).
 
     Examples
     --------
     >>> d = np.array([[2, -10, -10, 4, -10, 9]], np.float32)
     >>> interpolate_gaps(d, 2).tolist()
     [[2.0, 3.0, 3.0, 4.0, 4.0, 9.0]]
+    >>> interpolate_gaps(np.array([[-10, -10, -10, 5]], np.float32), 2, True).tolist()
+    [[-10.0, 5.0, 5.0, 5.0]]
     """
-    width = min(int(gap_width), MAX_GAP)
+    width = int(gap_width)
     return _gaps(np.ascontiguousarray(d, np.float32), width, bool(extrapolate))
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
-def _amean_line(src, dst, n, lo, hi):
-    for i in range(n):
-        c = src[i]
-        if c < 0:
-            dst[i] = c
+def _amean_at(src, i, step, lo, hi, c, near, far):
+    sw = 0.0
+    s = 0.0
+    for k in range(lo, hi + 1):
+        x = src[i + k * step]
+        if x < 0:
             continue
-        sw = 0.0
-        s = 0.0
-        for k in range(lo, hi + 1):
-            j = i + k
-            if j < 0 or j >= n:
-                continue
-            x = src[j]
-            if x < 0:
-                continue
-            delta = abs(x - c)
-            wgt = (1.0 if delta < 2.0 else 0.0) + (1.0 if delta < 8.0 else 0.0)
-            sw += wgt
-            s += wgt * x
-        dst[i] = s / sw
+        delta = abs(x - c)
+        wgt = (1.0 if delta < near else 0.0) + (1.0 if delta < far else 0.0)
+        sw += wgt
+        s += wgt * x
+    return s / sw if sw > 0 else c
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _amean(d, lo, hi):
+def _amean(d, lo, hi, near, far, border):
     h, w = d.shape
+    flat = d.ravel()
     tmp = np.empty_like(d)
     for v in nb.prange(h):
-        _amean_line(d[v], tmp[v], w, lo, hi)
-    t = np.ascontiguousarray(tmp.T)
-    o = np.empty_like(t)
-    for u in nb.prange(w):
-        _amean_line(t[u], o[u], h, lo, hi)
-    return np.ascontiguousarray(o.T)
+        for u in range(w):
+            tmp[v, u] = 0.0 if d[v, u] >= 0 else d[v, u]
+        if border <= v < h - border:
+            for u in range(-lo, w - hi):
+                c = d[v, u]
+                if c >= 0:
+                    tmp[v, u] = _amean_at(flat, v * w + u, 1, lo, hi, c, near, far)
+    out = d.copy()
+    tflat = tmp.ravel()
+    for v in nb.prange(-lo, h - hi):
+        for u in range(border, w - border):
+            c = tmp[v, u]
+            if c >= 0:
+                out[v, u] = _amean_at(tflat, v * w + u, w, lo, hi, c, near, far)
+    return out
 
 
-#: tap offsets of the 8-tap adaptive mean
+#: tap offsets of the 8-tap adaptive mean (reference behaviour, measured on the oracle)
 AMEAN_TAPS = (-4, 3)
 
 
-def adaptive_mean(d: np.ndarray) -> np.ndarray:
-    """Stage 13: separable 8-tap adaptive mean.
+def adaptive_mean(d: np.ndarray, near: float = 2.0, far: float = 8.0) -> np.ndarray:
+    """Stage 13: separable 8-tap adaptive mean, as the reference computes it.
 
-    Each valid pixel becomes ``sum(w_k d_k) / sum(w_k)`` over the taps ``k = -4..3`` of its
-    row (then, on that result, of its column), with the weight of a valid neighbour
-    ``w = [|d_k - d_0| < 2] + [|d_k - d_0| < 8]`` (2, 1 or 0). These weights were measured
-    on the oracle (applying this filter to the reference's raw right map reproduces its
-    post-processed one exactly); reference/elas.md's ``max(0, 4 - |delta|)`` does not.
-    Invalid pixels neither change nor contribute.
+    A horizontal pass writes ``sum(w_k d_k) / sum(w_k)`` over the taps ``k = -4..3`` of
+    each valid pixel's row into a temporary map, with the weight of a valid neighbour
+    ``w = [|d_k - d_0| < near] + [|d_k - d_0| < far]`` (2, 1 or 0; the defaults are
+    ``Params.amean_near`` / ``amean_far``). It covers rows ``3 .. H-4`` and columns
+    ``4 .. W-4``; the temporary map's other valid pixels are 0, its invalid ones -10. A
+    vertical pass over that map (rows ``4 .. H-4``, columns ``3 .. W-4``) gives the
+    output; the pixels outside keep their input value. So column 3 of a valid map becomes
+    0, and the zero rows enter the windows of the rows next to them (reference behaviour,
+    ``shared/data/elas/set2/README.md``; only maps with valid border pixels, i.e. with
+    ``add_corners``, notice). The weights were measured on the oracle (applying this filter
+    to the reference's raw right map reproduces its post-processed one exactly);
+    reference/elas.md's ``max(0, 4 - |delta|)`` does not. Invalid pixels neither change
+    nor contribute.
 
     Examples
     --------
-    >>> d = np.full((9, 9), 5, np.float32); d[4, 4] = 6
-    >>> bool(5 < adaptive_mean(d)[4, 4] < 6)
-    True
+    >>> d = np.full((20, 20), 5, np.float32); d[10, 10] = 6
+    >>> bool(5 < adaptive_mean(d)[10, 10] < 6), float(adaptive_mean(d)[10, 3])
+    (True, 0.0)
     """
-    return _amean(np.ascontiguousarray(d, np.float32), AMEAN_TAPS[0], AMEAN_TAPS[1])
+    return _amean(np.ascontiguousarray(d, np.float32), AMEAN_TAPS[0], AMEAN_TAPS[1],
+                  float(near), float(far), FILTER_BORDER)
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
-def _median_line(src, dst, n, r, border):
-    buf = np.empty(2 * r + 1, np.float32)
-    for i in range(n):
-        c = src[i]
-        if c < 0 or i < border or i >= n - border:
-            dst[i] = c
-            continue
-        m = 0
-        for j in range(max(0, i - r), min(n, i + r + 1)):
-            x = src[j]
-            if x >= 0:
-                # insertion sort
-                k = m
-                while k > 0 and buf[k - 1] > x:
-                    buf[k] = buf[k - 1]
-                    k -= 1
-                buf[k] = x
-                m += 1
-        dst[i] = buf[m // 2]
+def _median_at(src, i, step, r, buf):
+    m = 0
+    for j in range(-r, r + 1):
+        x = src[i + j * step]
+        if x >= 0:
+            k = m  # insertion sort
+            while k > 0 and buf[k - 1] > x:
+                buf[k] = buf[k - 1]
+                k -= 1
+            buf[k] = x
+            m += 1
+    return buf[m // 2]
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _median(d, r, border_cols, border_rows):
+def _median(d, r):
     h, w = d.shape
-    tmp = np.empty_like(d)
-    for v in nb.prange(h):
-        _median_line(d[v], tmp[v], w, r, border_cols)
-    t = np.ascontiguousarray(tmp.T)
-    o = np.empty_like(t)
-    for u in nb.prange(w):
-        _median_line(t[u], o[u], h, r, border_rows)
-    return np.ascontiguousarray(o.T)
+    flat = d.ravel()
+    tmp = np.zeros_like(d)
+    for v in nb.prange(r, h - r):
+        buf = np.empty(2 * r + 1, np.float32)
+        for u in range(w):
+            c = d[v, u]
+            if c < 0 or u < r or u >= w - r:
+                tmp[v, u] = c
+            else:
+                tmp[v, u] = _median_at(flat, v * w + u, 1, r, buf)
+    out = d.copy()
+    tflat = tmp.ravel()
+    for v in nb.prange(r, h - r):
+        buf = np.empty(2 * r + 1, np.float32)
+        for u in range(r, w - r):
+            if d[v, u] >= 0:
+                out[v, u] = _median_at(tflat, v * w + u, w, r, buf)
+    return out
 
 
 def median(d: np.ndarray, taps: int = 7) -> np.ndarray:
     """Stage 14: separable median (rows, then columns) over the valid pixels of a window.
 
-    The ``taps // 2`` columns next to the left and right border keep their value in the
-    row pass, and the ``taps // 2 + 1`` rows next to the top and bottom border in the
-    column pass (measured on the oracle: filtering them with a truncated window does not
-    match it, nor does a 3-row border: MIDDLEBURY urban1 agreement 98.8 % -> 99.1 %).
+    As the reference computes it: the row pass writes the median of each valid pixel's
+    ``taps`` row neighbours into a temporary map that starts at 0, for the rows and
+    columns ``r .. H-1-r`` / ``r .. W-1-r`` (``r = taps // 2``); the column pass takes,
+    for the valid pixels of that range, the median of the temporary map's column window.
+    So rows 3, 4 and 5 see 3, 2 and 1 zero rows (row 3 becomes the minimum of the row
+    medians of rows 3..6), and likewise at the bottom; the pixels outside keep their
+    value. This reproduces every MIDDLEBURY reference map of both oracle sets bit-exactly
+    from the reference's own unfiltered map (``shared/data/elas/set2/README.md``).
 
     Examples
     --------
-    >>> median(np.array([[1, 1, 1, 1, 9, 1, 1, 1, 1]], np.float32)).tolist()
-    [[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]]
+    >>> d = np.full((16, 16), 4, np.float32); d[8, 8] = 9; d[6, 5:12] = 2
+    >>> m = median(d)
+    >>> float(m[8, 8]), float(m[3, 8]), float(m[0, 8])
+    (4.0, 2.0, 4.0)
     """
     r = taps // 2
-    return _median(np.ascontiguousarray(d, np.float32), r, r, r + 1)
+    return _median(np.ascontiguousarray(d, np.float32), r)
