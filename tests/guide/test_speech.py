@@ -49,3 +49,12 @@ def test_missing_engine_gives_one_clear_line(monkeypatch, tmp_path):
     assert why and "\n" not in why and "make speech" in why
     with pytest.raises(speech.SpeechUnavailable, match="espeak-ng not found"):
         speech.synthesize("stop", tmp_path / "x.wav")
+
+
+def test_unknown_voices_are_named():
+    require_speech()
+    assert speech.unknown_voice("en") is None
+    assert speech.unknown_voice("en-gb+f3") is None
+    assert speech.unknown_voice("de") is None
+    assert "no voice 'xx-nowhere'" in speech.unknown_voice("xx-nowhere")
+    assert "no voice variant 'zz9'" in speech.unknown_voice("en+zz9")

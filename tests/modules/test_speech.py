@@ -98,3 +98,13 @@ def test_live_playback_is_optional(monkeypatch, caplog):
         m.setup()
     assert not m.live and any("no audio device" in r.getMessage() for r in caplog.records)
     assert run(m, [make_advice(1.0)]) == ["stop"]
+
+
+def test_unknown_voice_is_caught_at_setup(caplog):
+    require_speech()
+    with pytest.raises(BVSError, match=r"Speech\): espeak-ng has no voice 'xx-nowhere'"):
+        Speech("speech", language="xx-nowhere", required=True).setup()
+    m = Speech("speech", voice="zz9")
+    with caplog.at_level(logging.WARNING, logger="bvs"):
+        m.setup()
+    assert not m.available and "no voice variant 'zz9'" in caplog.text

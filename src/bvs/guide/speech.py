@@ -18,7 +18,8 @@ import numpy as np
 from ..errors import BVSError
 from .audio import read_wav
 
-__all__ = ["ENGINE", "SpeechUnavailable", "speech_unavailable", "synthesize", "synthesize_array"]
+__all__ = ["ENGINE", "SpeechUnavailable", "speech_unavailable", "synthesize", "synthesize_array",
+           "unknown_voice"]
 
 ENGINE = "espeak-ng"
 
@@ -32,6 +33,35 @@ def speech_unavailable() -> str | None:
     if shutil.which(ENGINE) is None:
         return (f"{ENGINE} not found: speech cues are off (install it with `make speech` or "
                 f"`apt-get install {ENGINE}`)")
+    return None
+
+
+def _listed(arg: str) -> set[str]:
+    """Names ``espeak-ng --voices[=variant]`` lists: languages, voice names, file names."""
+    try:
+        r = subprocess.run([ENGINE, arg], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return set()
+    names = set()
+    for line in r.stdout.splitlines()[1:]:
+        cols = line.split()
+        if len(cols) >= 5:
+            names.update({cols[1].lower(), cols[3].lower(), cols[4].split("/")[-1].lower()})
+            names.update(c.strip("()").lower() for c in cols[5::2])   # "(en 2)" -> en
+    return names
+
+
+def unknown_voice(voice: str) -> str | None:
+    """None when espeak-ng knows ``voice`` (``language[+variant]``), else a one-line reason.
+
+    espeak-ng itself falls back to its default voice without a word, so a typo in the
+    config would go unnoticed; the Speech module checks at setup.
+    """
+    language, _, variant = voice.partition("+")
+    if language.lower() not in _listed("--voices"):
+        return f"{ENGINE} has no voice {language!r} (see `{ENGINE} --voices`)"
+    if variant and variant.lower() not in _listed("--voices=variant"):
+        return f"{ENGINE} has no voice variant {variant!r} (see `{ENGINE} --voices=variant`)"
     return None
 
 

@@ -72,6 +72,8 @@ class Speech(bvs.Module):
     def setup(self) -> None:
         self._setup_done = True
         reason = speech.speech_unavailable()
+        if reason is None:
+            reason = speech.unknown_voice(self.espeak_voice)
         self.available = reason is None
         if reason:
             if self.required:
@@ -83,6 +85,11 @@ class Speech(bvs.Module):
                 self.log.warning("module %s: %s", self.id, why)
 
     @property
+    def espeak_voice(self) -> str:
+        """The espeak-ng voice: ``language`` or ``language+voice``."""
+        return self.language + (f"+{self.voice}" if self.voice else "")
+
+    @property
     def policy(self) -> SpeechPolicy:
         return SpeechPolicy(self.minInterval, self.alertDistance, self.keepSideDegrees,
                             self.language)
@@ -90,8 +97,8 @@ class Speech(bvs.Module):
     def clip(self, message: str) -> np.ndarray:
         """The spoken message at ``SPEECH_RATE`` (cached per text)."""
         if message not in self._clips:
-            v = self.language + (f"+{self.voice}" if self.voice else "")
-            audio, sr = speech.synthesize_array(message, voice=v, rate=self.rate)
+            audio, sr = speech.synthesize_array(message, voice=self.espeak_voice,
+                                                rate=self.rate)
             self._clips[message] = guide_audio.resample(audio, sr, SPEECH_RATE)
         return self._clips[message]
 
