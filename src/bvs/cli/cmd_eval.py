@@ -34,6 +34,11 @@ def register(subparsers) -> None:
                    "names), or the matcher's parameters: "
                    + ", ".join(f"{s}.NAME" for s in registry.sections())
                    + ", e.g. ground.block_size=16, elas.disp_max=128")
+    p.add_argument("--detector", default="thesis", metavar="NAME[,NAME...]",
+                   help="ground detector(s) of bvs.ground.registry (thesis, vdisparity, "
+                   "ransac_plane, normals, refined; default thesis); several are evaluated "
+                   "on the same frames and disparities into OUTDIR/NAME plus a comparison "
+                   "(see docs/ground.md); their parameters: --set ground.NAME.PARAM=VALUE")
     p.add_argument("--workers", type=positive_int, default=max(1, min(4, os.cpu_count() or 1)),
                    help="parallel processes (default: min(4, CPUs))")
     p.add_argument("--video", dest="videos", action="append", default=None,
@@ -52,6 +57,12 @@ def _run(args: argparse.Namespace) -> int:
     from ..eval import evaluate, parse_settings
 
     kwargs = parse_settings(args.assignments, args.stereo)
+    names = [n.strip() for n in args.detector.split(",") if n.strip()] or ["thesis"]
+    if len(names) > 1:
+        from ..eval.compare import run_cli
+
+        return run_cli(args, names, kwargs)
+    kwargs["detector"] = names[0]
     with stdout_to_stderr(args.json):   # only the JSON document goes to stdout
         res = evaluate(args.dataset, args.out, stereo=args.stereo, workers=args.workers,
                        videos=args.videos, cache=not args.no_cache, plots=not args.no_plots,

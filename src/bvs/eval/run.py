@@ -115,7 +115,7 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
              workers: int = 1, progress: bool = True, cache: bool = True,
              plots: bool = True, return_frames: bool = False, detector: str = "thesis",
              detector_params: dict[str, Any] | None = None,
-             share_disparity: bool = False) -> dict[str, Any]:
+             disparity_dir: str | os.PathLike | None = None) -> dict[str, Any]:
     """Evaluate the ground detection on every labelled frame of a dataset (thesis 4.3).
 
     Parameters
@@ -159,9 +159,9 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     detector_params : dict, optional
         Parameters of ``detector``, or ``{NAME: {...}}`` by detector (as
         :func:`parse_settings` returns them; the entry of ``detector`` is used).
-    share_disparity : bool
-        Keep each frame's disparity under ``out/cache/disparity`` for other detectors
-        (:func:`bvs.eval.compare.compare`).
+    disparity_dir : path, optional
+        Keep each frame's disparity there (and reuse it) for the other detectors of a
+        comparison (:func:`bvs.eval.compare.compare`); not with ``cache=False``.
 
     Returns
     -------
@@ -195,8 +195,7 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         out_dir.mkdir(parents=True, exist_ok=True)
     if cache_dir is not None:
         clean_stale(cache_dir.parent)   # temporary files of crashed runs
-    disparity_dir = (out_dir / "cache" / "disparity" / settings.stereo
-                     if share_disparity and out_dir is not None and cache else None)
+    disparity_dir = Path(disparity_dir, settings.stereo) if disparity_dir and cache else None
     jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None,
              str(disparity_dir) if disparity_dir else None) for v, f in tasks]
     _announce_compile(stereo)

@@ -3,7 +3,9 @@
 A thin adapter over :func:`bvs.ground.detect`; figure 4.1 connects it as
 ``ground(GroundDetector.GroundDetector).in(elas.outL)``. Its options ``blockSize``,
 ``maxDeviation``, ``maxDeviationDegrees`` and ``minValidFraction`` are derived from the
-detector's one parameter declaration, :data:`bvs.ground.PARAMETERS`.
+detector's one parameter declaration, :data:`bvs.ground.PARAMETERS`. ``method`` picks
+any detector of :mod:`bvs.ground.registry` (default ``thesis``); the others' parameters
+are the options ``<method><Param>`` (``refinedCell``, see :mod:`bvs.ground.method`).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import numpy as np
 
 import bvs
 from bvs import ground
+from bvs.ground import method as methods
 from bvs.parameters import attach
 
 
@@ -25,7 +28,14 @@ class GroundDetector(bvs.Module):
     outScore = bvs.Output(np.ndarray, doc="critical threshold per pixel, float32 (inf: never)")
     outAngles = bvs.Output(np.ndarray, doc="block angles θ in [0, π], float64 (NaN: rejected)")
 
-    # blockSize, maxDeviation, maxDeviationDegrees, minValidFraction: attached below
+    method = bvs.Option(str, "thesis", "ground detector (bvs.ground.registry): thesis, "
+                        "vdisparity, ransac_plane, normals, refined")
+    calibration = bvs.Option(str, "", "calibration file, for detectors that need the camera")
+    # blockSize, maxDeviation, maxDeviationDegrees, minValidFraction and the other
+    # detectors' parameters (refinedCell, ...): attached below
+
+    def setup(self) -> None:
+        methods.check_method(self)
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -40,6 +50,9 @@ class GroundDetector(bvs.Module):
         d = self.inDisparity.receive()
         if d is None:
             return bvs.Status.NOINPUT
+        if self.method != "thesis":
+            methods.execute_method(self, d)
+            return bvs.Status.OK
         r = ground.detect(d, self.blockSize, self.threshold, self.minValidFraction)
         self.result = r
         # only the outputs something reads are built (figure 4.1 reads out1 alone)
@@ -57,3 +70,4 @@ class GroundDetector(bvs.Module):
 
 attach(GroundDetector, {p.option_name: bvs.Option(p.type, p.default, p.doc, min=p.low, max=p.high)
                         for p in ground.PARAMETERS})
+attach(GroundDetector, methods.method_options(bvs.Option))
