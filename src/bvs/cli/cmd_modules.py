@@ -61,7 +61,18 @@ def describe_data(cls) -> dict[str, Any]:
     return {"name": cls.__name__, "doc": (cls.__doc__ or "").strip(),
             "connectors": [{"name": c.name, "direction": c.direction,
                             "type": type_name(c.type), "doc": c.doc} for c in _ports(cls)],
+            "dynamic_connectors": _dynamic(cls), "commands": _commands(cls),
             "options": options}
+
+
+def _dynamic(cls) -> str:
+    """A class's ``dynamic_connectors`` text: connectors it makes from its options."""
+    return str(getattr(cls, "dynamic_connectors", "") or "")
+
+
+def _commands(cls) -> dict[str, str]:
+    """A class's shell commands (``commands``, see bvs.shell.module_commands)."""
+    return {str(k): str(v) for k, v in dict(getattr(cls, "commands", None) or {}).items()}
 
 
 def describe(cls) -> str:
@@ -70,6 +81,11 @@ def describe(cls) -> str:
     lines.append("  connectors:")
     for c in _ports(cls):
         lines.append(f"    {c.name:<16} {c.direction:<7} {type_name(c.type):<22} {c.doc}")
+    if _dynamic(cls):
+        lines.append(f"    {_dynamic(cls)}")
+    if _commands(cls):
+        lines.append("  shell commands:")
+        lines += [f"    {name:<16} {text}" for name, text in _commands(cls).items()]
     lines.append("  options:")
     for o in cls.declared_options():
         limits = f" [{o.range_text()}]" if o.range_text() else ""

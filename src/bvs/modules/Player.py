@@ -7,7 +7,8 @@ stamp. Every round emits one frame (one message set, see
 paced by the recorded times divided by ``rate`` (``mode = paced``). At the end
 it loops (``loop``) or returns SHUTDOWN. ``seek``, ``skip``, ``back``,
 ``rewind`` and ``rate`` move the replay from any thread; they apply from the
-next round on.
+next round on. They are shell commands too (``commands``, see
+:mod:`bvs.shell.module_commands`): ``seek 3.5``, ``back 1``, ``seek player2 3.5``.
 """
 
 from __future__ import annotations
@@ -20,6 +21,18 @@ from bvs.record.player import Pacer, Timeline
 
 class Player(bvs.Module):
     """Send the recording ``file`` channel by channel on ``out1..N``."""
+
+    #: Shell commands (bvs.shell.module_commands): each calls the method of that name.
+    commands = {
+        "seek": "continue at SECONDS from the recording's start",
+        "skip": "leave out the next N frames (1)",
+        "back": "step back N frames: re-emit the frame N before the last one (1)",
+        "rewind": "back to the first frame",
+        "rate": "paced mode's speed factor (2: twice as fast)",
+    }
+    #: For ``bvs modules --describe``: the outputs are made from options.
+    dynamic_connectors = ("outputs out1..outN, one per channel: those listed in `channels`, "
+                          "in that order, or every channel of `file` in file order")
 
     file = bvs.Option(str, "", "MCAP file to replay (or the NAME of NAME_0.mcap, NAME_1.mcap, "
                       "... of a split recording)", mutable=False, path=True)
@@ -118,6 +131,14 @@ class Player(bvs.Module):
     def position(self) -> int:
         """Index of the next frame to emit."""
         return self.timeline.pos
+
+    def command_status(self) -> str:
+        """Where the replay stands (the shell prints it after each command)."""
+        tl = self.timeline
+        pos, n = tl.pos, len(tl)
+        at = (f"at {(tl.times[pos] - (tl.bag.start_time or 0)) / 1e9:.3f} s" if pos < n
+              else "at the end")
+        return f"next frame {pos} of {n} ({at}), mode {self.mode}, rate {self.rateFactor:g}"
 
     def on_option_changed(self, name: str, old, new) -> None:
         if name == "rate":

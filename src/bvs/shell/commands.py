@@ -9,6 +9,7 @@ from collections.abc import Callable
 from ..errors import BVSError
 from ..framework import BVS, waiting_text
 from ..log import set_level
+from .module_commands import ModuleCommand, declared_commands, reply
 
 #: Seconds in execute() after which pause, quit, step and stats name the module waited for.
 STUCK_AFTER = 0.5
@@ -28,6 +29,9 @@ commands:
   modules                     ids, libraries, pools and connections
   log LOGGER LEVEL            set a logger's level (0 error .. 3 debug, 4+ user)
   gui                         start the live browser view and print its URL
+  NAME [ID] [ARGS]            a command of a loaded module, e.g. a Player's seek T,
+                              skip N, back N, rewind, rate R (ID: which module, needed
+                              when several have the command)
   help | h                    this text
   quit | q                    stop and tear down (EOF also quits); while a module
                               is stuck in execute(), quit again to abandon it"""
@@ -67,7 +71,7 @@ class Shell:
             (("modules",), self.cmd_modules),
             (("log",), self.cmd_log),
             (("gui",), self.cmd_gui),
-            (("help", "h", "?"), lambda a: HELP),
+            (("help", "h", "?"), self.cmd_help),
             (("quit", "q", "exit"), self.cmd_quit),
         ):
             for n in names:
@@ -75,7 +79,18 @@ class Shell:
 
     @property
     def command_names(self) -> list[str]:
-        return sorted(self._table)
+        """The built-in commands and those of the loaded modules."""
+        return sorted(set(self._table) | set(self.module_commands()))
+
+    def module_commands(self) -> dict[str, list[tuple[str, ModuleCommand]]]:
+        """Command name -> (module id, command) of every loaded module that declares it
+        (see :mod:`.module_commands`); a built-in command's name is never a module's."""
+        found: dict[str, list[tuple[str, ModuleCommand]]] = {}
+        for mid, handle in list(self.system.modules.items()):
+            for name, cmd in declared_commands(handle.instance).items():
+                if name not in self._table:
+                    found.setdefault(name, []).append((mid, cmd))
+        return found
 
     def execute(self, line: str) -> str:
         name, _, rest = line.strip().partition(" ")
@@ -91,9 +106,15 @@ class Shell:
             words = ["step"]
         fn = self._table.get(words[0].lower())
         if fn is None:
+            if words[0] in self.module_commands():
+                return self._guarded(lambda: self.cmd_module(words[0], words[1:]))
             return f"unknown command {words[0]!r}; type 'help' for the list of commands"
+        return self._guarded(lambda: fn(words[1:]))
+
+    @staticmethod
+    def _guarded(call: Callable[[], str]) -> str:
         try:
-            return fn(words[1:])
+            return call()
         except BVSError as exc:
             return f"error: {exc}"
         except Exception as exc:  # a shell never dies of a command
@@ -104,6 +125,37 @@ class Shell:
     def _stopped_note(self) -> str:
         return "the system has stopped (SHUTDOWN); quit to tear down" if \
             self.system.stopped else ""
+
+    def cmd_help(self, args: list[str]) -> str:
+        rows = []
+        for name, targets in sorted(self.module_commands().items()):
+            ids, cmd = [mid for mid, _ in targets], targets[0][1]
+            ident = " [ID]" if len(ids) > 1 else ""
+            rows.append((f"{name}{ident} {cmd.usage}".rstrip(), f"{', '.join(ids)}: {cmd.help}"))
+        if not rows:
+            return HELP
+        width = max(28, *(len(usage) + 1 for usage, _ in rows))  # as the list above
+        return "\n".join([HELP, "commands of the loaded modules:",
+                          *(f"  {usage:<{width}}{text}" for usage, text in rows)])
+
+    def cmd_module(self, name: str, args: list[str]) -> str:
+        """``NAME [ID] ARGS``: call a loaded module's command (see :mod:`.module_commands`)."""
+        targets = dict(self.module_commands()[name])
+        if args and args[0] in targets:
+            mid, args = args[0], args[1:]
+        elif len(targets) == 1:
+            (mid,) = targets
+        else:
+            return (f"several modules have {name!r} ({', '.join(targets)}); say which: "
+                    f"{name} ID {targets[next(iter(targets))].usage}".rstrip())
+        cmd = targets[mid]
+        try:
+            values = cmd.convert(args)
+        except ValueError as exc:
+            ident = " [ID]" if len(targets) > 1 else ""
+            return f"usage: {name}{ident} {cmd.usage}".rstrip() + f" ({exc})"
+        module = self.system.module(mid)
+        return f"{mid}: {reply(module, getattr(module, name)(*values))}"
 
     def cmd_run(self, args: list[str]) -> str:
         if self.system.stopped:

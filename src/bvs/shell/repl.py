@@ -1,5 +1,5 @@
 """The line editor around :class:`~.commands.Shell`: prompt_toolkit on a terminal
-(history, tab completion of commands and module ids), plain lines from a pipe."""
+(history, tab completion of commands, module ids and modules' commands), plain lines from a pipe."""
 
 from __future__ import annotations
 
@@ -31,6 +31,11 @@ def _completer(shell: Shell):
             prefix = "" if text.endswith(" ") else words[-1]
             if cmd in takes_id:
                 for mid in shell.system.modules:
+                    if mid.startswith(prefix):
+                        yield Completion(mid, -len(prefix))
+            elif len(words) - (not text.endswith(" ")) == 1 and cmd in shell.module_commands():
+                # a module's command: the ids of the modules that have it (seek player2 3.5)
+                for mid, _ in shell.module_commands()[cmd]:
                     if mid.startswith(prefix):
                         yield Completion(mid, -len(prefix))
             elif cmd == "set":
