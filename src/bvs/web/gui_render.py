@@ -30,6 +30,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import reprlib
 from dataclasses import dataclass
 from typing import Any
@@ -104,28 +105,35 @@ def valid_pixels(a: np.ndarray) -> np.ndarray:
     return valid
 
 
+@functools.lru_cache(maxsize=16)
 def checkerboard(h: int, w: int, cell: int = 6) -> np.ndarray:
-    """The grey checkerboard that marks invalid pixels (BGR)."""
+    """The grey checkerboard that marks invalid pixels (BGR, read-only, cached by size)."""
     yy, xx = np.indices((h, w))
     grey = np.where(((yy // cell) + (xx // cell)) % 2 == 0, 90, 150).astype(np.uint8)
-    return np.repeat(grey[:, :, None], 3, axis=2)
+    board = np.repeat(grey[:, :, None], 3, axis=2)
+    board.flags.writeable = False
+    return board
 
 
 def colormap(a: np.ndarray, max_w: int, max_h: int) -> Rendered:
     """A numeric 2-D array colour-mapped over its valid range, with a colour bar."""
-    small = _resize(np.asarray(a, np.float32), _scale(a.shape, max_w, max_h), nearest=True)
+    src = a if a.dtype == np.float32 else a.astype(np.float32)
+    small = _resize(src, _scale(a.shape, max_w, max_h), nearest=True)
     valid = valid_pixels(small)
     h, w = small.shape
-    if valid.any():
-        lo, hi = float(small[valid].min()), float(small[valid].max())
+    all_valid = bool(valid.all())
+    where = True if all_valid else valid
+    if all_valid or valid.any():
+        lo = float(np.min(small, where=where, initial=np.inf))
+        hi = float(np.max(small, where=where, initial=-np.inf))
     else:
         lo = hi = 0.0
     span = hi - lo if hi > lo else 1.0
-    norm = np.zeros((h, w), np.uint8)
-    norm[valid] = np.clip((small[valid] - lo) * (255.0 / span), 0, 255).astype(np.uint8)
+    # (v - lo) * 255 / span, saturated to uint8 in OpenCV (no Python-side temporaries)
+    norm = cv2.convertScaleAbs(small, alpha=255.0 / span, beta=-lo * 255.0 / span)
     img = cv2.applyColorMap(norm, cv2.COLORMAP_TURBO)
-    if not valid.all():
-        img[~valid] = checkerboard(h, w)[~valid]
+    if not all_valid:
+        cv2.copyTo(checkerboard(h, w), (~valid).view(np.uint8), img)   # GIL released
     bar = _colour_bar(w, lo, hi, float(valid.mean()) if valid.size else 0.0)
     return Rendered("colormap", np.vstack([img, bar]), describe(a), (lo, hi), a.shape)
 

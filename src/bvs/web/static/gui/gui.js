@@ -90,6 +90,7 @@ $("#b-clear").addEventListener("click", () => { $("#log").textContent = ""; });
 
 // -- the graph -------------------------------------------------------------------------------
 
+const VIEW_W = 440, VIEW_H = 330;   // the largest size a viewport shows (see gui.css)
 const NODE_W = 150, PORT_H = 15, HEAD_H = 44, COL_GAP = 64, ROW_GAP = 18, LANE_PAD = 14;
 
 function depths(desc) {
@@ -384,7 +385,10 @@ async function viewLoop(vp) {
     const t0 = performance.now();
     let r;
     try {
-      r = await api(`/api/view/${encodeURIComponent(vp.mid)}/${encodeURIComponent(vp.out)}.png?after=${vp.seq}&wait=2&w=640&h=480`);
+      // JPEG (cheaper to encode) once the value is known to be an image or a colour map;
+      // PNG for masks (alpha) and text
+      const ext = vp.kind === "image" || vp.kind === "colormap" ? "jpg" : "png";
+      r = await api(`/api/view/${encodeURIComponent(vp.mid)}/${encodeURIComponent(vp.out)}.${ext}?after=${vp.seq}&wait=2&w=${VIEW_W}&h=${VIEW_H}`);
     } catch (e) {
       vp.info.textContent = "connection lost; retrying";
       await sleep(1000);
