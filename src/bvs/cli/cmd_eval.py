@@ -50,6 +50,10 @@ def register(subparsers) -> None:
                    help="output folder (results, tables, plots, cache)")
     p.add_argument("--json", action="store_true",
                    help="print a JSON results summary on stdout instead of the x̄ table")
+    p.add_argument("--guidance", action="store_true",
+                   help="also compare the guidance advice (free distance, heading, blocked) "
+                   "with the advice from ground-truth disparity and labels: OUTDIR/"
+                   "guidance.md (see docs/guidance.md, Evaluation)")
     p.set_defaults(func=_run)
 
 
@@ -58,11 +62,17 @@ def _run(args: argparse.Namespace) -> int:
 
     kwargs = parse_settings(args.assignments, args.stereo)
     names = [n.strip() for n in args.detector.split(",") if n.strip()] or ["thesis"]
+    if args.guidance and len(names) > 1:
+        from ..errors import BVSError
+
+        raise BVSError(f"--guidance takes one --detector, got {args.detector}")
     if len(names) > 1:
         from ..eval.compare import run_cli
 
         return run_cli(args, names, kwargs)
     kwargs["detector"] = names[0]
+    if args.guidance:
+        kwargs["guidance"] = True
     with stdout_to_stderr(args.json):   # only the JSON document goes to stdout
         res = evaluate(args.dataset, args.out, stereo=args.stereo, workers=args.workers,
                        videos=args.videos, cache=not args.no_cache, plots=not args.no_plots,
@@ -70,7 +80,14 @@ def _run(args: argparse.Namespace) -> int:
     from ..eval.summary import summary, summary_text
 
     if args.json:
-        emit(summary(res, args.out, plots=not args.no_plots))
+        out = summary(res, args.out, plots=not args.no_plots)
+        if "guidance" in res:
+            out["guidance"] = res["guidance"]
+        emit(out)
     else:
         print(summary_text(res, args.out))
+        if "guidance" in res:
+            from ..eval.guidance import guidance_text
+
+            print(guidance_text(res["guidance"], args.out))
     return 0

@@ -115,7 +115,8 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
              workers: int = 1, progress: bool = True, cache: bool = True,
              plots: bool = True, return_frames: bool = False, detector: str = "thesis",
              detector_params: dict[str, Any] | None = None,
-             disparity_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+             disparity_dir: str | os.PathLike | None = None,
+             guidance: bool = False) -> dict[str, Any]:
     """Evaluate the ground detection on every labelled frame of a dataset (thesis 4.3).
 
     Parameters
@@ -162,6 +163,11 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     disparity_dir : path, optional
         Keep each frame's disparity there (and reuse it) for the other detectors of a
         comparison (:func:`bvs.eval.compare.compare`); not with ``cache=False``.
+    guidance : bool
+        Also compare the guidance advice with the ground truth's
+        (:mod:`bvs.eval.guidance`; ``bvs eval --guidance``), under the key ``guidance``
+        and in ``guidance.md`` / ``guidance.json`` / ``guidance_frames.csv``; the
+        disparities are then kept under ``out/cache/disparity`` for it.
 
     Returns
     -------
@@ -195,6 +201,8 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         out_dir.mkdir(parents=True, exist_ok=True)
     if cache_dir is not None:
         clean_stale(cache_dir.parent)   # temporary files of crashed runs
+    if guidance and disparity_dir is None and out_dir is not None:
+        disparity_dir = out_dir / "cache" / "disparity"   # matched once for both parts
     disparity_dir = Path(disparity_dir, settings.stereo) if disparity_dir and cache else None
     jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None,
              str(disparity_dir) if disparity_dir else None) for v, f in tasks]
@@ -223,6 +231,11 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
         "tpr": "TP/(TP+FN) (thesis eq. 4.5 misprints TP/(TP+FP))",
     }
     res = aggregate([(r.video, r.metrics) for r in results], names, config)
+    if guidance:
+        from .guidance import guidance_for
+
+        res["guidance"] = guidance_for(root, out_dir, settings, names, workers, progress,
+                                       disparity_dir)
     if out_dir is not None:
         write_report(res, results, ds, out_dir, plots=plots)
     if return_frames:
