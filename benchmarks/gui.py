@@ -157,10 +157,11 @@ class Viewers:
         self.result = json.loads(out.strip().splitlines()[-1])
 
 
-def _per_round(system: bvs.BVS, rounds: int) -> float:
-    t0 = time.perf_counter()
+def _per_round(system: bvs.BVS, rounds: int) -> tuple[float, float]:
+    """Wall and round-thread CPU seconds per round (every module runs in this thread)."""
+    t0, c0 = time.perf_counter(), time.thread_time()
     system.step(rounds)
-    return (time.perf_counter() - t0) / rounds
+    return (time.perf_counter() - t0) / rounds, (time.thread_time() - c0) / rounds
 
 
 def compare(system: bvs.BVS, views: list[str], rounds: int, pairs: int) -> dict:
@@ -175,8 +176,11 @@ def compare(system: bvs.BVS, views: list[str], rounds: int, pairs: int) -> dict:
             frames += v.result["frames"]
         finally:
             srv.shutdown()
-    return {"without": statistics.median(without), "with": statistics.median(with_gui),
-            "frames": frames, "without_all": without, "with_all": with_gui}
+    return {"without": statistics.median(w for w, _ in without),
+            "with": statistics.median(w for w, _ in with_gui),
+            "cpu_without": statistics.median(c for _, c in without),
+            "cpu_with": statistics.median(c for _, c in with_gui), "frames": frames,
+            "without_all": [w for w, _ in without], "with_all": [w for w, _ in with_gui]}
 
 
 def _system(tmp: str, specs: list[str], extra: str = "") -> bvs.BVS:
@@ -228,6 +232,9 @@ def main() -> None:
               f"(target <= 20 us; {r['frames']} frames streamed)")
         print("   runs without: " + ", ".join(f"{x * 1e6:.2f}" for x in r["without_all"])
               + " | with: " + ", ".join(f"{x * 1e6:.2f}" for x in r["with_all"]))
+        print(f"   round-thread CPU time: {r['cpu_without'] * 1e6:.2f} -> "
+              f"{r['cpu_with'] * 1e6:.2f} us/round "
+              f"({(r['cpu_with'] - r['cpu_without']) * 1e6:+.2f} us)")
 
         print("\n2. figure 4.1 pipeline at 1028x768 (examples/ground_detection.conf)")
         sample = args.sample
@@ -243,13 +250,16 @@ def main() -> None:
                                                                        Path(tmp)),
                      log=False) as s:
             s.step(2)
-            r = compare(s, views, 3 if q else 8, 2 if q else 3)
+            r = compare(s, views, 3 if q else 6, 2 if q else 5)
         pct = 100 * (r["with"] / r["without"] - 1)
         print(f"   without GUI: {r['without'] * 1e3:8.1f} ms/round   with GUI + 4 viewports: "
               f"{r['with'] * 1e3:8.1f} ms/round   overhead {pct:+.1f} % (target <= 5 %; "
               f"{r['frames']} frames streamed)")
         print("   runs without: " + ", ".join(f"{x * 1e3:.1f}" for x in r["without_all"])
               + " | with: " + ", ".join(f"{x * 1e3:.1f}" for x in r["with_all"]))
+        print(f"   round-thread CPU time: {r['cpu_without'] * 1e3:.1f} -> "
+              f"{r['cpu_with'] * 1e3:.1f} ms/round "
+              f"({100 * (r['cpu_with'] / r['cpu_without'] - 1):+.1f} %)")
 
         print("\n3. viewport latency (1028x768 float32 map, colour-mapped to a 440x330 JPEG)")
         enc, client, n = latency(tmp, 20 if q else 100)

@@ -109,6 +109,8 @@ def main() -> int:
     print(f"results as JSON              : {out / 'eval' / 'results.json'}")
     print(f"ROC/PR curves                : {out / 'eval' / 'plots' / 'roc_pr_grid.png'}")
     print(f"best/worst frame examples    : {out / 'eval' / 'examples'}")
+    print("the same pipeline, live in the browser: "
+          ".venv/bin/bvs run examples/ground_detection.conf --gui  (docs/gui.md)")
     print()
     header = " | ".join(f"{label:>8}" for _, label in KEYS)
     print(f"{'':<22}| {header}")
