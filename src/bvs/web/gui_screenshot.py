@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
                      overrides=figure_4_1_overrides(sample.resolve(), Path(tmp)), log=False)
         srv = start_gui(system)
         try:
-            system.step(4)
+            system.step(2)
             with sync_playwright() as pw:
                 b = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
                                        args=BROWSER_ARGS)
@@ -59,11 +59,15 @@ def main(argv: list[str] | None = None) -> int:
                 for key in ("cap.out1", "calib.out2", "elas.outL", "ground.out1"):
                     page.click(f'.port.out[data-key="{key}"]')
                 page.wait_for_selector('.viewport[data-key="ground.out1"][data-shown]')
-                page.click('g.node[data-module="elas"] rect.box')
-                system.run(block=False)
-                time.sleep(3)
-                system.pause()
-                time.sleep(1)
+                page.click('g.node[data-module="ground"] rect.box')
+                page.fill("#step-n", "3")
+                page.click("#b-step")                      # a command and its reply
+                page.wait_for_selector("#app[data-commands='1']", timeout=60000)
+                page.click("#b-run")
+                time.sleep(4)
+                page.click("#b-pause")
+                page.wait_for_selector("#app[data-commands='3']", timeout=60000)
+                time.sleep(1.5)
                 args.png.parent.mkdir(parents=True, exist_ok=True)
                 page.screenshot(path=str(args.png), full_page=True)
                 b.close()

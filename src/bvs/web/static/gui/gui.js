@@ -303,7 +303,8 @@ function drawModulePanel() {
     return el("tr", { "data-option": o.name },
       el("td", { class: "name", title: o.doc }, o.name),
       el("td", { class: "type" }, o.type + range),
-      el("td", {}, input, " ", set, el("div", { class: "doc" }, o.doc + (o.mutable ? "" : " (fixed at start)"))));
+      el("td", { class: "input" }, input, " ", set),
+      el("td", { class: "doc" }, o.doc + (o.mutable ? "" : " (fixed at start)")));
   });
   const hs = el("button", { id: "b-hotswap" }, "hot swap");
   hs.addEventListener("click", () => command("hotswap " + m.id));
