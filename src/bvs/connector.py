@@ -133,7 +133,7 @@ class OutputPort:
     """The runtime side of an :class:`Output` on one module instance."""
 
     __slots__ = ("name", "type", "module", "value", "version", "meta", "_shared", "readers",
-                 "doc")
+                 "doc", "taps")
     direction = "output"
 
     def __init__(self, name: str, type: Any = object, module: Any = None, doc: str = "") -> None:
@@ -147,6 +147,7 @@ class OutputPort:
         # the committed slot: (value, version, meta), replaced as one tuple at barrier time
         self._shared: tuple[Any, int, Meta | None] = _NO_SHARED
         self.readers: list[InputPort] = []
+        self.taps = 0  # observers outside the rounds (bvs.tap.Tap): they make it active too
 
     def send(self, value: Any, stamp: int | None = None) -> None:
         """Publish ``value`` by reference. A numpy array is made read-only first.
@@ -188,8 +189,9 @@ class OutputPort:
 
     @property
     def active(self) -> bool:
-        """True when at least one input is connected, so the value is worth computing."""
-        return bool(self.readers)
+        """True when at least one input is connected (or a :class:`bvs.tap.Tap` watches
+        it), so the value is worth computing."""
+        return bool(self.readers) or self.taps > 0
 
     def commit(self) -> None:
         """Make the live value visible to readers in other pools (barrier time only)."""

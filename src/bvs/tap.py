@@ -102,12 +102,14 @@ class Tap:
     def _attach(self) -> None:
         self._capture()
         self._control.observers.append(self._capture)
+        self.port.taps += 1  # Output.active: a module may build the output only when read
 
     def _detach(self) -> None:
         try:
             self._control.observers.remove(self._capture)
         except ValueError:
-            pass
+            return
+        self.port.taps = max(0, self.port.taps - 1)
 
     def _capture(self) -> None:
         """Keep the output's current value (called by the control between rounds)."""

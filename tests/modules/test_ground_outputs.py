@@ -95,3 +95,28 @@ def test_in_a_system_only_the_read_output_is_built(tmp_path):
         assert g.out1.version == g.outScore.version == g.outAngles.version == 0
         np.testing.assert_array_equal(g.outMask.value > 0,
                                       ground.accessible_section(ground_plane(pitch=0.45)))
+
+
+def test_a_tap_makes_an_output_built(tmp_path):
+    """An observer outside the rounds (the GUI's viewports) counts as a reader."""
+    (tmp_path / "Disparity.py").write_text(
+        "import bvs\nimport numpy as np\nfrom bvs.testing.scenes import ground_plane\n\n"
+        "class Disparity(bvs.Module):\n"
+        "    out = bvs.Output(np.ndarray)\n"
+        "    def execute(self):\n"
+        "        self.out.send(ground_plane(pitch=0.45))\n")
+    conf = tmp_path / "g.conf"
+    conf.write_text("[bvs]\nmodulePath = .\nlogStatistics = off\n"
+                    "modules = disp(Disparity)\nmodules += ground(GroundDetector).in(disp.out)\n")
+    with bvs.BVS(config=str(conf), log=False) as system:
+        system.step(1)
+        g = system.module("ground")
+        assert g.outScore.version == 0 and not g.outScore.active
+        with system.tap("ground", "outScore") as tap:
+            system.step(2)
+            sample = tap.sample()
+            assert sample is not None and sample.seq == 2
+            want = ground.critical_threshold(ground_plane(pitch=0.45)).astype(np.float32)
+            np.testing.assert_array_equal(sample.value, want)
+        system.step(1)                                      # tap closed: not built any more
+        assert g.outScore.version == 2 and not g.outScore.active
