@@ -40,15 +40,15 @@ _CORRIDOR = ("one support point, (1005, 480) with d = 4 in the corridor floor's 
 #: measured misses (benchmarks/RESULTS-elas.md); xfail, not skip, so that a fix shows up
 KNOWN_MISSES: dict[tuple[str, str, str], str] = {
     ("sim_corridor_39", "middlebury_pol0", "D1"):
-        "95.45 % / 96.50 % within 3 px; " + _CORRIDOR.format("99.89 / 99.99"),
+        "95.33 % / 96.47 % within 3 px; " + _CORRIDOR.format("99.77 / 99.97"),
     ("sim_corridor_39", "middlebury_pol0", "D2"):
-        "93.66 % / 94.99 % within 3 px; " + _CORRIDOR.format("99.94 / 99.98"),
+        "93.60 % / 94.98 % within 3 px; " + _CORRIDOR.format("99.89 / 99.97"),
     ("sim_corridor_39", "thesis_pol0", "D1"):
-        "97.90 %, density 92.95 vs 91.25, valid/invalid 98.24 %; "
-        + _CORRIDOR.format("99.85, density 91.25 vs 91.25"),
+        "97.79 %, density 92.95 vs 91.25, valid/invalid 98.24 %; "
+        + _CORRIDOR.format("99.74, density 91.25 vs 91.25"),
     ("sim_corridor_39", "thesis_pol0", "D2"):
-        "97.00 %, density 94.26 vs 92.43, valid/invalid 98.01 %; "
-        + _CORRIDOR.format("99.92, density 92.44 vs 92.43"),
+        "96.95 %, density 94.26 vs 92.43, valid/invalid 98.01 %; "
+        + _CORRIDOR.format("99.86, density 92.44 vs 92.43"),
 }
 
 _cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}

@@ -14,7 +14,7 @@ __all__ = ["COMPILE_MESSAGE", "compile_pending", "kernels"]
 
 COMPILE_MESSAGE = "compiling ELAS kernels, once (about 10 s)..."
 
-_STAGES = ("descriptor", "support", "grid", "dense", "postprocess")
+_STAGES = ("descriptor", "support", "triangulation", "grid", "dense", "postprocess")
 
 
 def kernels() -> list[numba.core.dispatcher.Dispatcher]:
