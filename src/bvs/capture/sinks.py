@@ -7,6 +7,16 @@ index is written and the file plays. Whether the codec and container work at all
 known before that: :meth:`VideoSink.check_codec` opens a tiny probe writer in a
 temporary folder (:func:`probe_video_writer`). A frame the writer refuses later (disk
 full, encoder failure) raises instead of being dropped.
+
+A process killed with SIGKILL never closes its writer: FFmpeg keeps the last 256 KB or
+more in its buffer (measured: a flat 640x480 MJPG or FFV1 AVI killed after 3 s is 0
+bytes), though an AVI cut off that way still plays up to what reached the disk. With
+``segment_duration`` the sink closes its file that many seconds after opening it
+(a timer thread does it also while no frame comes) and starts the next one,
+``NAME_000.avi``, ``NAME_001.avi``, ...; every closed segment is complete, so a kill
+loses at most the segment being written. ``NAME.ffconcat`` lists the segments, so that
+``ffplay NAME.ffconcat``, ``ffmpeg -i NAME.ffconcat -c copy NAME.avi`` and
+``cv2.VideoCapture("NAME.ffconcat")`` play them as one video (docs/modules.md).
 """
 
 from __future__ import annotations
@@ -14,6 +24,8 @@ from __future__ import annotations
 import logging
 import os
 import tempfile
+import threading
+import time
 
 import cv2
 import numpy as np
@@ -22,7 +34,8 @@ from ..errors import BVSError
 from .pattern import expand_pattern
 from .quiet import opencv_messages
 
-__all__ = ["ImageSink", "VideoSink", "lossless_fourcc", "probe_video_writer"]
+__all__ = ["ImageSink", "VideoSink", "lossless_fourcc", "probe_video_writer",
+           "segment_path", "segment_playlist"]
 
 _log = logging.getLogger("bvs.capture")
 
@@ -71,6 +84,29 @@ def probe_video_writer(extension: str, fourcc: str, fps: float = 25.0, color: bo
             + (f" ({why})" if why else ""))
 
 
+def segment_path(file: str, index: int) -> str:
+    """File of segment ``index`` of the video ``file``: ``walk.avi`` -> ``walk_003.avi``."""
+    root, ext = os.path.splitext(file)
+    return f"{root}_{index:03d}{ext}"
+
+
+def segment_playlist(file: str) -> str:
+    """The ffconcat playlist of a segmented video ``file``: ``walk.avi`` -> ``walk.ffconcat``."""
+    return os.path.splitext(file)[0] + ".ffconcat"
+
+
+def _write_playlist(file: str, segments: int) -> None:
+    """(Re)write ``file``'s playlist listing its first ``segments`` segments, atomically."""
+    names = [os.path.basename(segment_path(file, i)) for i in range(segments)]
+    text = "ffconcat version 1.0\n" + "".join(
+        "file '" + n.replace("'", "'\\''") + "'\n" for n in names)
+    path = segment_playlist(file)
+    tmp = path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
 def _to_bgr8(img: np.ndarray, color: bool) -> np.ndarray:
     img = np.asarray(img)
     if img.dtype != np.uint8:
@@ -98,20 +134,34 @@ class VideoSink:
         Frame rate stored in the file.
     color : bool
         Write BGR (True) or grey (False) frames; inputs are converted as needed.
+    segment_duration : float
+        Seconds after which a file is closed and the next segment begun (0: one file
+        per node); see the module docstring.
     """
 
     def __init__(self, files: list[str], fourcc: str = "FFV1", fps: float = 25.0,
-                 color: bool = True, folder: str = "", log: logging.Logger | None = None) -> None:
+                 color: bool = True, folder: str = "", log: logging.Logger | None = None,
+                 segment_duration: float = 0.0) -> None:
         if len(fourcc) != 4:
             raise BVSError(f"recordFOURCC must have four characters, not {fourcc!r}")
         if fps <= 0:
             raise BVSError(f"recordFPS must be positive, not {fps}")
+        if segment_duration < 0:
+            raise BVSError(f"segmentDuration must be >= 0, not {segment_duration}")
         self.files = [expand_pattern(f, None, i + 1, folder=folder) for i, f in enumerate(files)]
         self.fourcc, self.fps, self.color = fourcc, float(fps), bool(color)
         self.log = log or _log
         self.writers: list[cv2.VideoWriter | None] = [None] * len(self.files)
         self.sizes: list[tuple[int, int] | None] = [None] * len(self.files)
         self.frames = [0] * len(self.files)
+        self.segment_duration = float(segment_duration)
+        #: Per node the segments begun so far (segmented) and when the open one began.
+        self.segments = [0] * len(self.files)
+        self._opened_at: list[float | None] = [None] * len(self.files)
+        self._lock = threading.Lock()  # the segment timer closes files between writes
+        self._stop = threading.Event()
+        self._timer: threading.Thread | None = None
+        self._reported: set[int] = set()
 
     def open(self) -> None:
         """Check that every output folder exists or can be created."""
@@ -155,31 +205,73 @@ class VideoSink:
             silently.
         """
         frame = _to_bgr8(img, self.color)
+        with self._lock:
+            self._write(node, frame)
+
+    def _write(self, node: int, frame: np.ndarray) -> None:
         h, w = frame.shape[:2]
-        if self.writers[node] is None:
-            with opencv_messages() as msgs:
-                wr = cv2.VideoWriter(self.files[node], cv2.VideoWriter_fourcc(*self.fourcc),
-                                     self.fps, (w, h), self.color)
-            if not wr.isOpened():
-                why = "; ".join(msgs)
-                raise BVSError(f"cannot open video writer for {self.files[node]} "
-                               f"(codec {self.fourcc!r}, {w}x{h})" + (f": {why}" if why else ""))
-            self.writers[node], self.sizes[node] = wr, (w, h)
-        elif self.sizes[node] != (w, h):
+        if self.sizes[node] is not None and self.sizes[node] != (w, h):
             raise BVSError(f"frame size {w}x{h} differs from {self.sizes[node][0]}x"
                            f"{self.sizes[node][1]} of the video {self.files[node]} being written")
+        if self.writers[node] is None:
+            self._open_writer(node, w, h)
         if self.writers[node].write(frame) is False:
             raise BVSError(f"video writer refused frame {self.frames[node]} of "
                            f"{self.files[node]} (disk full, or the encoder failed)")
         self.frames[node] += 1
 
+    def _open_writer(self, node: int, w: int, h: int) -> None:
+        path = self.files[node]
+        if self.segment_duration > 0:
+            path = segment_path(path, self.segments[node])
+        with opencv_messages() as msgs:
+            wr = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*self.fourcc), self.fps, (w, h),
+                                 self.color)
+        if not wr.isOpened():
+            why = "; ".join(msgs)
+            raise BVSError(f"cannot open video writer for {path} "
+                           f"(codec {self.fourcc!r}, {w}x{h})" + (f": {why}" if why else ""))
+        self.writers[node], self.sizes[node] = wr, (w, h)
+        if self.segment_duration > 0:
+            self.segments[node] += 1
+            self._opened_at[node] = time.monotonic()
+            _write_playlist(self.files[node], self.segments[node])
+            if self._timer is None:
+                self._timer = threading.Thread(target=self._close_due, daemon=True,
+                                               name="bvs-video-segments")
+                self._timer.start()
+
+    def _close_due(self) -> None:
+        """Timer thread: close each segment ``segment_duration`` s after it was opened, also
+        when no frame comes (a paused system), so that a kill cannot lose older frames."""
+        tick = min(0.1, self.segment_duration / 4)
+        while not self._stop.wait(tick):
+            now = time.monotonic()
+            with self._lock:
+                for i, t in enumerate(self._opened_at):
+                    if t is not None and now - t >= self.segment_duration:
+                        self.writers[i].release()
+                        self.writers[i], self._opened_at[i] = None, None
+
     def close(self) -> None:
         """Finalise every open file (idempotent)."""
-        for i, wr in enumerate(self.writers):
-            if wr is not None:
-                wr.release()
-                self.log.info("wrote %d frames to %s", self.frames[i], self.files[i])
-            self.writers[i] = None
+        self._stop.set()
+        if self._timer is not None:
+            self._timer.join()
+            self._timer = None
+        with self._lock:
+            for i, wr in enumerate(self.writers):
+                if wr is not None:
+                    wr.release()
+                self.writers[i], self._opened_at[i] = None, None
+                if self.segment_duration <= 0:
+                    if wr is not None:
+                        self.log.info("wrote %d frames to %s", self.frames[i], self.files[i])
+                elif self.segments[i] and i not in self._reported:
+                    self._reported.add(i)
+                    self.log.info("wrote %d frames to %s in %d segment(s), listed in %s",
+                                  self.frames[i], self.files[i], self.segments[i],
+                                  segment_playlist(self.files[i]))
 
 
 class ImageSink:

@@ -105,6 +105,10 @@ class CaptureCV(bvs.Module):
     recordFPS = bvs.Option(float, 25.0, "frame rate of recorded videos", mutable=False)
     recordColor = bvs.Option(bool, True, "record BGR (true) or grey (false) video",
                              mutable=False)
+    segmentDuration = bvs.Option(float, 0.0, "record mode: close each video file this many "
+                                 "seconds after opening it and go on in NAME_001.avi, ... "
+                                 "(listed in NAME.ffconcat), so that a killed process loses "
+                                 "at most that much (0: one file)", mutable=False, min=0.0)
     readColor = bvs.Option(bool, True, "image mode: read BGR (true) or grey (false)",
                            mutable=False)
     sideBySide = bvs.Option(bool, False, "camera/video modes: one device (file) whose frames "
@@ -183,7 +187,8 @@ class CaptureCV(bvs.Module):
         elif m == "record":
             files = node_patterns(self.videoFiles, n, f"{self.section}.videoFiles")
             self.sink = VideoSink(files, self.recordFOURCC, self.recordFPS, self.recordColor,
-                                  folder=self.folder, log=self.log)
+                                  folder=self.folder, log=self.log,
+                                  segment_duration=self.segmentDuration)
         else:
             pats = node_patterns(self.imageFiles, n, f"{self.section}.imageFiles")
             self.sink = ImageSink(pats, self.counterStart, self.stepSize,
