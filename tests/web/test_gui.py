@@ -344,3 +344,62 @@ def test_bvs_run_gui_port_and_remote_host_warning(tmp_path, capsys):
     assert main(["run", str(conf), "--no-shell", "--gui-host", "0.0.0.0", "--rounds", "1"]) == 0
     out, err = capsys.readouterr()
     assert "warning: --gui-host 0.0.0.0" in err and "BVS GUI: http://127.0.0.1:" in out
+
+
+def _bvs(*args):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).parent / "bvs"
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
+    return subprocess.Popen([*cmd, *map(str, args)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGINT", "quit"])
+def test_headless_gui_process_stops_cleanly(tmp_path, how):
+    """`bvs run --no-shell --gui`: a GUI pause keeps it alive; SIGTERM, Ctrl-C or the GUI's
+    quit end it with exit 0, the server gone."""
+    import signal
+
+    conf = write_conf(tmp_path, CHAIN + "minRoundTime = 5\n")
+    proc = _bvs("run", conf, "--no-shell", "--gui")
+    try:
+        line = proc.stdout.readline().strip()
+        assert line.startswith("BVS GUI: http://127.0.0.1:")
+        url = line.split()[-1]
+        base, token = url.split("/#token=")
+        c = httpx.Client(base_url=base, headers={"Authorization": f"Bearer {token}"},
+                         timeout=20)
+        assert cmd(c, "pause")["message"].startswith("paused at round")
+        time.sleep(0.3)
+        assert proc.poll() is None                          # paused, still serving
+        assert cmd(c, "step 2")["message"].endswith("(2 run)")
+        assert cmd(c, "run")["message"].startswith("running")
+        if how == "quit":
+            assert cmd(c, "quit")["message"] == "bye"
+        else:
+            proc.send_signal(getattr(signal, how))
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+    assert _refused_soon(int(base.rsplit(":", 1)[1]), within=1)
+
+
+def test_interactive_gui_with_piped_commands(tmp_path):
+    conf = write_conf(tmp_path, CHAIN)
+    proc = _bvs("run", conf, "--gui")
+    try:
+        out, err = proc.communicate("step 2\ngui\nquit\n", timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    lines = out.splitlines()
+    assert lines[0].startswith("BVS GUI: http://127.0.0.1:") and lines[1] == "round 2 (2 run)"
+    assert lines[2] == lines[0]                            # `gui`: the same server's line
+    assert lines[3] == "bye"
