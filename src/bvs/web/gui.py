@@ -110,6 +110,9 @@ class _View:
         self.used = time.monotonic()
         self.frames: dict[tuple, tuple[int, float, bytes, dict[str, str]]] = {}
         self.lock = threading.Lock()
+        #: (sequence number awaited past, future) of requests waiting for a newer value;
+        #: touched only in the server's event loop.
+        self.waiters: list[tuple[int, asyncio.Future]] = []
 
 
 class GuiApp:
@@ -143,6 +146,7 @@ class GuiApp:
         self._views_lock = threading.Lock()
         self._command_lock = threading.Lock()
         self._render_limiter: anyio.CapacityLimiter | None = None
+        self._poller: asyncio.Task | None = None
         self.logs = LogBuffer()
         logging.getLogger("bvs").addHandler(self.logs)
         self.server: WebServer | None = None
@@ -268,10 +272,8 @@ class GuiApp:
                 v = await anyio.to_thread.run_sync(self.view, mid, out)
             except BVSError as exc:
                 return error(404, str(exc))
-            if after >= 0 and wait > 0:
-                deadline = time.monotonic() + wait
-                while v.tap.seq <= after and time.monotonic() < deadline and not self.closing:
-                    await asyncio.sleep(0.01)
+            if after >= 0 and wait > 0 and v.tap.seq <= after:
+                await self._wait_newer(v, after, wait)
             if self._render_limiter is None:
                 self._render_limiter = anyio.CapacityLimiter(RENDER_THREADS)
             got = await anyio.to_thread.run_sync(self.frame, v, fmt, mode, w, h,
@@ -320,6 +322,40 @@ class GuiApp:
                   Route("/api/command", command, methods=["POST"]),
                   Route("/api/events", events)]
         return Starlette(routes=routes, exception_handlers={HTTPException: http_error})
+
+    async def _wait_newer(self, v: _View, after: int, timeout: float) -> None:
+        """Wait until the view has a value past ``after`` (or ``timeout`` s): one poller
+        for all waiting requests, so a hundred waiting viewports cost one check a tick."""
+        fut = asyncio.get_running_loop().create_future()
+        entry = (after, fut)
+        v.waiters.append(entry)
+        if self._poller is None or self._poller.done():
+            self._poller = asyncio.create_task(self._poll_views())
+        try:
+            await asyncio.wait_for(fut, timeout)
+        except TimeoutError:
+            pass
+        finally:
+            if entry in v.waiters:
+                v.waiters.remove(entry)
+
+    async def _poll_views(self, tick: float = 0.005) -> None:
+        """Wake the requests whose view got a newer value; ends when none waits."""
+        while not self.closing:
+            with self._views_lock:
+                views = [v for v in self.views.values() if v.waiters]
+            if not views:
+                return
+            for v in views:
+                seq = v.tap.seq
+                for after, fut in list(v.waiters):
+                    if seq > after and not fut.done():
+                        fut.set_result(None)
+            await asyncio.sleep(tick)
+        for v in list(self.views.values()):
+            for _, fut in list(v.waiters):
+                if not fut.done():
+                    fut.set_result(None)
 
     async def _stream(self, interval: float, log_after: int):
         """The live stream: statistics, graph changes and log lines as SSE events."""
