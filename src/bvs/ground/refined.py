@@ -1,22 +1,25 @@
-"""``refined``: the thesis detector with least-squares window gradients on a finer grid
-and a ground-gradient prior (this project; the measurements are in docs/ground.md).
+"""``refined``: the thesis detector with least-squares window gradients on a finer grid,
+a magnitude check against the frame's ground and a noise-adaptive threshold (this
+project; what each step gave is measured in docs/ground.md).
 
-Steps, all at cell level after a few passes over the map:
+Steps, all at cell level after two passes over the map:
 
-1. **Cells and windows.** The map is cut into ``cell``-pixel cells (grid anchored at the
-   bottom-left corner, as the thesis' blocks). Every cell gets the disparity gradient of
-   the ``(2·radius + 1)²`` cells around it, a least-squares plane ``d = c + gx·x + gy·y``
-   over the *valid* pixels of that window (the moments come from per-cell row and column
-   profiles, i.e. integral sums; holes weigh nothing instead of biasing a band mean).
-2. **Ground prior.** The ground gradient ``g0`` of the frame is the median gradient of the
-   bottom ``prior_rows`` cell rows (where the thesis assumes the ground, too).
-3. **Score.** ``score = |g - g0| / |g0|``: the relative deviation of the gradient vector
-   from the ground's (``score = "vector"``). A fronto-parallel wall (``g ≈ 0``) scores 1
-   however noisy, where the thesis' angle of a near-zero gradient is random.
-   ``score = "angle"`` uses the thesis' ``|θ - π/2|`` on the window gradients instead.
-   Cells with fewer than ``min_valid_fraction`` valid pixels score ``+inf``.
-4. **Upward search** from the bottom cell row as in thesis 4.1.4: the critical value of
-   a cell is the running maximum of the score up its column.
+1. **Cells and windows.** The map is cut into cells (``cell`` px; by default the image
+   width / 32, i.e. 16 px at 514x384 and 32 px at 1028x768, grid anchored at the
+   bottom-left corner like the thesis' blocks). Every cell gets the disparity gradient
+   ``g`` of the window of ``(2·radius + 1)²`` cells around it: a least-squares plane
+   ``d = c + gx·x + gy·y`` over the *valid* pixels only (holes weigh nothing; the sums
+   come from ``sub``-pixel sub-cells, two area resizes of the map).
+2. **Score.** The thesis' angle deviation ``|θ - π/2|`` of ``g`` (``score = "angle"``),
+   and at least ``magnitude·|ln(|g| / |g0|)|``, with ``|g0|`` the median gradient
+   magnitude of the bottom ``prior_rows`` cell rows (where the thesis assumes the ground):
+   a fronto-parallel face (``g ≈ 0``) is refused however its noisy angle falls.
+   Windows with fewer than ``min_valid_fraction`` valid pixels score ``+inf``.
+3. **Noise-adaptive threshold.** The score is divided by ``noise_floor`` plus the median
+   score of the bottom rows, so ``threshold`` is in units of the frame's own scatter on
+   the ground: strict on clean disparities, lenient on noisy ones.
+4. **Upward search** from the bottom cell row as in thesis 4.1.4: the critical value of a
+   cell is the running maximum of the score up its column.
 """
 
 from __future__ import annotations
@@ -32,51 +35,69 @@ from .registry import BlockScore, Detector, Output, register
 __all__ = ["PARAMETERS", "cell_moments", "window_gradients"]
 
 PARAMETERS = ParamSet("refined parameter", (
-    Param("threshold", float, 0.5, "accessible while the score stays below this", low=0.0),
-    Param("cell", int, 16, "cell edge in pixels (the output resolution)", low=2),
-    Param("radius", int, 1, "window = (2·radius + 1)² cells around each cell", low=0),
+    Param("threshold", float, 2.0, "accessible while the score stays at most this (in units "
+          "of the bottom rows' spread, see noise_floor)", low=0.0),
+    Param("cell", int, 0, "cell edge in pixels (the output resolution); 0: the image width "
+          "/ 32 in multiples of 4 (16 at 514 px, 32 at 1028 px)", low=0),
+    Param("radius", int, 2, "window = (2·radius + 1)² cells around each cell", low=0),
     Param("min_valid_fraction", float, 0.3, "windows with fewer valid disparities are "
           "obstacles", low=0.0, high=1.0),
     Param("prior_rows", int, 2, "bottom cell rows the ground gradient is taken from", low=1),
-    Param("score", str, "vector", "vector: |g - g0|/|g0|; angle: the thesis' |θ - π/2|"),
+    Param("fine_radius", int, -1, "also a window of this radius (-1: off), its score "
+          "times fine_weight", low=-1),
+    Param("fine_weight", float, 0.5, "weight of the fine window's score", low=0.0),
+    Param("noise_floor", float, 0.2, "> 0: divide the score by this plus the median score "
+          "of the bottom prior_rows (a noise-adaptive threshold)", low=0.0),
+    Param("score", str, "angle", "angle: the thesis' |θ - π/2|; vector: |g - g0|/|g0|"),
+    Param("magnitude", float, 0.6, "with score=angle: also max(…, magnitude·|ln(|g|/|g0|)|) "
+          "(0: off)", low=0.0),
 ))
 
 _MOMENTS = ("n", "x", "y", "xx", "yy", "xy", "d", "xd", "yd")
 
 
-def cell_moments(disparity: np.ndarray, cell: int) -> dict[str, np.ndarray]:
+def cell_moments(disparity: np.ndarray, cell: int, sub: int = 4) -> dict[str, np.ndarray]:
     """Per-cell sums over the valid pixels: ``n, Σx, Σy, Σx², Σy², Σxy, Σd, Σxd, Σyd``,
-    with ``x, y`` the pixel offsets inside the cell; each ``(ny, nx)`` float64."""
+    with ``x, y`` the pixel offsets inside the cell; each ``(ny, nx)`` float64.
+
+    The map is first reduced to ``sub``-pixel sub-cells (valid count and mean disparity,
+    two area resizes); each sub-cell then stands at its centre. This is the pixel-exact
+    least-squares sum for a plane when the valid pixels of a sub-cell are centred in it,
+    and costs two passes over the map instead of nine.
+    """
+    import cv2
+
     d = np.asarray(disparity)
-    if not np.issubdtype(d.dtype, np.floating):
-        d = d.astype(np.float32)
-    r0, ny, nx = block_grid(d.shape, cell)
-    sub = d[r0:, : nx * cell]
-    valid = sub >= 0
-    full = bool(valid.all())
-    if not full:
-        valid &= sub < np.inf
-        sub = np.where(valid, sub, np.float32(0))
-    c = cell
-    xs = np.arange(c, dtype=np.float64)
-    col_d = sub.reshape(ny, c, nx * c).sum(axis=1, dtype=np.float64).reshape(ny, nx, c)
-    row_d = sub.reshape(ny * c, nx, c).sum(axis=2, dtype=np.float64).reshape(ny, c, nx)
-    m = {"d": col_d.sum(axis=2), "xd": col_d @ xs, "yd": np.einsum("icj,c->ij", row_d, xs)}
-    if full:
-        one = np.ones((ny, nx))
-        s, s2 = xs.sum(), (xs * xs).sum()
-        m.update(n=one * c * c, x=one * s * c, y=one * s * c, xx=one * s2 * c,
-                 yy=one * s2 * c, xy=one * s * s)
-        return m
-    v = valid.view(np.uint8)
-    col_v = v.reshape(ny, c, nx * c).sum(axis=1, dtype=np.int32).reshape(ny, nx, c)
-    row_v = v.reshape(ny * c, nx, c).sum(axis=2, dtype=np.int32).reshape(ny, c, nx)
-    col_vy = (v.reshape(ny, c, nx * c) * xs.astype(np.float32)[None, :, None]
-              ).sum(axis=1).reshape(ny, nx, c)
-    m.update(n=col_v.sum(axis=2).astype(np.float64), x=col_v @ xs,
-             y=np.einsum("icj,c->ij", row_v, xs), xx=col_v @ (xs * xs),
-             yy=np.einsum("icj,c->ij", row_v, xs * xs), xy=col_vy @ xs)
-    return m
+    c = int(cell)
+    s = int(sub) if c % int(sub) == 0 else 1
+    r0, ny, nx = block_grid(d.shape, c)
+    crop = d[r0:, : nx * c]
+    if crop.dtype != np.float32:
+        crop = crop.astype(np.float32)
+    size = (nx * c // s, ny * c // s)
+    # valid = finite and >= 0 (ELAS: -10); cv2's thresholds are one SIMD pass each
+    vf = cv2.threshold(crop, -1e-30, 1.0, cv2.THRESH_BINARY)[1]
+    dz = cv2.threshold(crop, -1e-30, 0.0, cv2.THRESH_TOZERO)[1]
+    frac = cv2.resize(vf, size, interpolation=cv2.INTER_AREA).astype(np.float64)
+    dsum = cv2.resize(dz, size, interpolation=cv2.INTER_AREA).astype(np.float64)
+    if not np.isfinite(dsum).all():                  # +inf disparities: invalid too
+        ok = np.isfinite(crop) & (crop >= 0)
+        vf = ok.astype(np.float32)
+        frac = cv2.resize(vf, size, interpolation=cv2.INTER_AREA).astype(np.float64)
+        dsum = cv2.resize(np.where(ok, crop, np.float32(0)), size,
+                          interpolation=cv2.INTER_AREA).astype(np.float64)
+    cnt = frac * (s * s)
+    mean_d = np.divide(dsum, frac, out=np.zeros_like(dsum), where=frac > 0)
+    k = c // s
+    xs = (np.arange(k) + 0.5) * s - 0.5             # sub-cell centres inside a cell
+    w = cnt.reshape(ny, k, nx, k)
+    wd = (cnt * mean_d).reshape(ny, k, nx, k)
+    wy = w.sum(axis=3)                              # (ny, k, nx): weight per sub-row
+    wx = w.sum(axis=1)                              # (ny, nx, k): weight per sub-column
+    return {"n": wy.sum(axis=1), "x": wx @ xs, "y": np.einsum("ikj,k->ij", wy, xs),
+            "xx": wx @ (xs * xs), "yy": np.einsum("ikj,k->ij", wy, xs * xs),
+            "xy": np.einsum("iajb,a,b->ij", w, xs, xs), "d": wd.sum(axis=(1, 3)),
+            "xd": wd.sum(axis=1) @ xs, "yd": np.einsum("ikj,k->ij", wd.sum(axis=3), xs)}
 
 
 def window_gradients(m: dict[str, np.ndarray], cell: int, radius: int
@@ -120,29 +141,58 @@ def window_gradients(m: dict[str, np.ndarray], cell: int, radius: int
     return gx, gy, acc["n"] / (area * cell * cell)
 
 
-def cell_scores(disparity: np.ndarray, p: dict[str, Any]) -> np.ndarray:
-    """Per-cell score before the upward search (``+inf``: rejected)."""
-    c, r = p["cell"], p["radius"]
-    gx, gy, frac = window_gradients(cell_moments(disparity, c), c, r)
+def cell_size(width: int, cell: int = 0) -> int:
+    """``cell``, or for 0 the image width / 32 rounded to a multiple of 4 (at least 4).
+
+    Examples
+    --------
+    >>> cell_size(514), cell_size(1028), cell_size(1028, 8)
+    (16, 32, 8)
+    """
+    return int(cell) if cell > 0 else max(4, 4 * int(round(width / 128)))
+
+
+def _prior(values: np.ndarray, ok: np.ndarray, rows: int) -> float:
+    sl = slice(max(0, values.shape[0] - rows), None)
+    sel = ok[sl]
+    return float(np.median(values[sl][sel])) if sel.any() else float("nan")
+
+
+def _window_score(m: dict[str, np.ndarray], c: int, r: int, p: dict[str, Any]) -> np.ndarray:
+    gx, gy, frac = window_gradients(m, c, r)
     ok = (frac >= p["min_valid_fraction"]) & np.isfinite(gx) & np.isfinite(gy)
     if p["score"] == "angle":
         theta = np.arctan2(gy, gx)
         theta = np.where(theta < 0, theta + np.pi, theta)
         s = np.abs(theta - np.pi / 2)
+        if p["magnitude"] > 0:
+            mag = np.hypot(gx, gy)
+            g0 = _prior(mag, ok, p["prior_rows"])
+            if g0 > 1e-6:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    s = np.maximum(s, p["magnitude"] * np.abs(np.log(mag / g0)))
     elif p["score"] == "vector":
-        rows = slice(max(0, gx.shape[0] - p["prior_rows"]), None)
-        sel = ok[rows]
-        if sel.any():
-            g0x, g0y = float(np.median(gx[rows][sel])), float(np.median(gy[rows][sel]))
-        else:
-            g0x, g0y = 0.0, float("nan")
+        g0x, g0y = _prior(gx, ok, p["prior_rows"]), _prior(gy, ok, p["prior_rows"])
         norm = np.hypot(g0x, g0y)
-        if not (norm > 1e-6) or g0y <= 0:      # no ground at the bottom: nothing accessible
+        if not (norm > 1e-6) or not g0y > 0:     # no ground at the bottom: nothing accessible
             return np.full(gx.shape, np.inf)
         s = np.hypot(gx - g0x, gy - g0y) / norm
     else:
         raise ValueError(f"refined: score must be 'vector' or 'angle', got {p['score']!r}")
-    return np.where(ok, s, np.inf)
+    return np.where(ok & ~np.isnan(s), s, np.inf)
+
+
+def cell_scores(disparity: np.ndarray, p: dict[str, Any]) -> np.ndarray:
+    """Per-cell score before the upward search (``+inf``: rejected)."""
+    c = cell_size(disparity.shape[1], p["cell"])
+    m = cell_moments(disparity, c)
+    s = _window_score(m, c, p["radius"], p)
+    if p["fine_radius"] >= 0 and p["fine_weight"] > 0:     # a second, smaller window
+        s = np.maximum(s, p["fine_weight"] * _window_score(m, c, p["fine_radius"], p))
+    if p["noise_floor"] > 0:     # in units of the bottom rows' own spread (+ a floor)
+        spread = _prior(s, np.isfinite(s), p["prior_rows"])
+        s = s / (p["noise_floor"] + (spread if np.isfinite(spread) else 0.0))
+    return s
 
 
 def _score(disparity: np.ndarray, p: dict[str, Any], *, image=None, camera=None,
@@ -150,7 +200,8 @@ def _score(disparity: np.ndarray, p: dict[str, Any], *, image=None, camera=None,
     d = np.asarray(disparity)
     s = cell_scores(d, p)
     crit = np.maximum.accumulate(s[::-1], axis=0)[::-1]
-    return Output(blocks=BlockScore(crit, p["cell"], (int(d.shape[0]), int(d.shape[1]))),
+    c = cell_size(d.shape[1], p["cell"])
+    return Output(blocks=BlockScore(crit, c, (int(d.shape[0]), int(d.shape[1]))),
                   extra=s)
 
 
