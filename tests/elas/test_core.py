@@ -31,11 +31,12 @@ def _shifted_pair(h=120, w=200, shift=7, seed=0):
 
 # --- parameters and input validation -------------------------------------------------
 
-def test_params_has_27_fields_and_presets():
-    # the 23 of reference/elas.md, then the 4 constants it does not give (docs/elas.md)
-    assert len(elas.PARAM_NAMES) == 27
+def test_params_has_28_fields_and_presets():
+    # the 23 of reference/elas.md, the 4 constants it does not give (docs/elas.md), and
+    # the thread count
+    assert len(elas.PARAM_NAMES) == 28
     assert elas.PARAM_NAMES[23:] == ("match_border", "prior_max_slope", "amean_near",
-                                     "amean_far")
+                                     "amean_far", "threads")
     r, m, t = elas.Params.robotics(), elas.Params.middlebury(), elas.Params.thesis()
     assert (r.support_threshold, r.gamma, r.sradius, r.ipol_gap_width) == (0.85, 3, 2, 3)
     assert r.filter_adaptive_mean and not r.filter_median and r.postprocess_only_left

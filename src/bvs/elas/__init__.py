@@ -16,9 +16,12 @@ filled, import takes 0.25 s and the first call 0.15 s. See ``docs/elas.md`` for 
 speed, the parity with libelas and where the oracle corrected ``reference/elas.md``.
 """
 
+from . import threads
 from .cache import COMPILE_MESSAGE, compile_pending
 from .match import match, resolve_params
 from .params import DEFAULT_PRESET, PARAM_NAMES, PARAMETERS, PRESET_DOCS, PRESETS, Params
 
+threads.choose_layer()  # TBB when installed, before any parallel kernel runs
+
 __all__ = ["COMPILE_MESSAGE", "DEFAULT_PRESET", "PARAMETERS", "PARAM_NAMES", "PRESETS",
-           "PRESET_DOCS", "Params", "compile_pending", "match", "resolve_params"]
+           "PRESET_DOCS", "Params", "compile_pending", "match", "resolve_params", "threads"]

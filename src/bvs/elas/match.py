@@ -9,7 +9,7 @@ from contextlib import contextmanager, nullcontext
 import numba
 import numpy as np
 
-from . import dense, grid, postprocess, support, triangulation
+from . import dense, grid, postprocess, support, threads, triangulation
 from ._workspace import buffer
 from .descriptor import descriptor_and_texture
 from .params import Params
@@ -113,7 +113,7 @@ def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = Non
     """
     _check(left, right)
     p = resolve_params(params, **overrides)
-    with _layer_lock():
+    with _layer_lock(), threads.limit(threads.resolve(p.threads)):
         return _match(left, right, p, _Timer(timings))
 
 

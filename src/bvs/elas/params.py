@@ -77,6 +77,10 @@ class Params:
                                 "(reference behaviour; reference/elas.md's 4-|d| does not fit)")
     amean_far: float = _p(8.0, "adaptive-mean neighbours closer than this (px) weigh 1, "
                                "farther ones 0 (reference behaviour)")
+    # Not an ELAS parameter: how many numba threads one match uses (the maps do not
+    # depend on it). 0: the cores not reserved for other work (bvs.elas.threads.resolve).
+    threads: int = _p(0, "numba threads per match (0 = the cores not reserved for other "
+                         "pools, see bvs.elas.threads)")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -87,8 +91,9 @@ class Params:
         for name in ("candidate_stepsize", "grid_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"ELAS parameter {name} must be >= 1")
-        if self.match_border < 0:
-            raise ValueError("ELAS parameter match_border must be >= 0")
+        for name in ("match_border", "threads"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"ELAS parameter {name} must be >= 0")
         if self.beta <= 0 or self.sigma <= 0 or self.gamma <= 0:
             raise ValueError("ELAS parameters beta, gamma and sigma must be > 0")
 
