@@ -2,8 +2,11 @@
 
 1. Render a small sample with ``bvs sim`` (2 videos x 90 frames at 514x384),
    cached under ``data/sample/``.
-2. Run ``examples/ground_detection.conf`` headless: capture, rectification,
-   ELAS, ground detection, and a video of the result.
+2. Run the chain of ``examples/guidance.conf`` headless: capture, rectification, ELAS,
+   ground detection (thesis figure 4.1), then Guide, Speech and Sonify (issue 12): a
+   video of the accessible section with the advice drawn on it (corridor, heading
+   arrow, free distance), and the guidance WAV (speech and sonification mixed; the
+   speech only where espeak-ng exists).
 3. Evaluate the detector on the sample with ELAS disparities (``bvs eval``).
 4. Print where everything went and the x̄ row of the results table.
 
@@ -57,27 +60,60 @@ def make_sample(sample: Path) -> None:
     stamp_file.write_text(stamp + "\n")
 
 
-def run_pipeline(conf: Path, out: Path) -> Path:
-    """Run the figure 4.1 config headless; return the video path."""
+def demo_config(conf: Path):
+    """``examples/guidance.conf`` with the advice drawn over the ground detector's picture
+    (``ground.out1`` with the image, instead of the bare left image), so that one video
+    shows the accessible section and the advice. Unchanged if its lines differ."""
+    import re
+
+    from .config import Config
+
+    text = conf.read_text()
+
+    def edit(line: str) -> str:
+        if re.match(r"\s*modules\s*\+?=\s*ground\(", line) and ".inImage(" not in line:
+            return line.rstrip() + ".inImage(calib.out1)"
+        if re.match(r"\s*modules\s*\+?=\s*guide\(", line):
+            return line.replace(".inImage(calib.out1)", ".inImage(ground.out1)")
+        return line
+
+    text = "\n".join(edit(line) for line in text.splitlines()) + "\n"
+    return Config.from_string(text, name=str(conf), base_dir=str(conf.parent))
+
+
+def run_pipeline(conf: Path, out: Path) -> tuple[Path, Path | None]:
+    """Run the guidance chain headless; return the video and the guidance WAV paths."""
     import cv2
     import numpy as np
 
     from .framework import BVS
+    from .guide import audio, speech
 
     video = out / "ground_detection.avi"
-    with BVS(config=str(conf), overrides=[f"video_writer.videoFiles={video}"]) as system:
-        ground = system.module("ground")
+    speech_wav, sonify_wav = out / "guidance_speech.wav", out / "guidance_sonify.wav"
+    for stale in (speech_wav, sonify_wav):
+        stale.unlink(missing_ok=True)
+    overrides = [f"video_writer.videoFiles={video}", f"speech.wavFile={speech_wav}",
+                 f"sonify.wavFile={sonify_wav}", "speech.play=off", "sonify.play=off"]
+    with BVS(config=demo_config(conf), overrides=overrides) as system:
+        guide = system.module("guide")
         snapshot = None
         while not system.stopped:
             if system.step(1) == 0:
                 break
-            if system.info.round == 45 and ground.out1.value is not None:
-                snapshot = np.array(ground.out1.value)
+            if system.info.round == 45 and guide.out1.value is not None:
+                snapshot = np.array(guide.out1.value)
         rounds = system.info.round
     if snapshot is not None:
         cv2.imwrite(str(out / "ground_detection_frame.png"), snapshot)
     _say(f"pipeline ran {rounds} rounds")
-    return video
+    parts = [p for p in (speech_wav, sonify_wav) if p.is_file()]
+    if not speech_wav.is_file():
+        why = speech.speech_unavailable() or "no speech WAV was written"
+        _say(f"no speech in the guidance WAV: {why} (make speech installs espeak-ng)")
+    if not parts:
+        return video, None
+    return video, audio.mix_wavs(parts, out / "guidance.wav")
 
 
 def main() -> int:
@@ -90,8 +126,8 @@ def main() -> int:
     make_sample(sample)
     t1 = time.perf_counter()
 
-    _say("running examples/ground_detection.conf (thesis figure 4.1) headless")
-    video = run_pipeline(root / "examples" / "ground_detection.conf", out)
+    _say("running examples/guidance.conf (thesis figure 4.1 + Guide, Speech, Sonify) headless")
+    video, wav = run_pipeline(root / "examples" / "guidance.conf", out)
     t2 = time.perf_counter()
 
     from .eval import evaluate
@@ -103,8 +139,10 @@ def main() -> int:
     mean = results["overall"]["mean"]
     weighted = results["overall"].get("frame_weighted_mean", {})
     print()
-    print(f"video of the pipeline output : {video}")
+    print(f"video of the pipeline output : {video} (accessible section + advice)")
     print(f"one frame of it              : {out / 'ground_detection_frame.png'}")
+    if wav is not None:
+        print(f"guidance WAV (speech + sound) : {wav}")
     print(f"results table                : {out / 'eval' / 'table.md'} (and table.csv)")
     print(f"results as JSON              : {out / 'eval' / 'results.json'}")
     print(f"ROC/PR curves                : {out / 'eval' / 'plots' / 'roc_pr_grid.png'}")
