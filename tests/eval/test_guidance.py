@@ -139,3 +139,11 @@ def test_cli_guidance_takes_one_detector(tmp_path, capsys):
     rc = main(["eval", str(ds), "--stereo", "gt", "--guidance", "--detector", "thesis,normals",
                "--out", str(tmp_path / "o"), "--quiet"])
     assert rc == 2 and "--guidance takes one --detector" in capsys.readouterr().err
+
+
+def test_oracle_on_ground_truth_equals_the_reference(tmp_path):
+    ds = wall_dataset(tmp_path / "ds")
+    m = evaluate_guidance(ds, stereo="gt", detector="labels", progress=False)["overall"]
+    assert (m["blocked_precision"], m["blocked_recall"], m["missed_alerts"]) == (1.0, 1.0, 0)
+    assert m["heading_p90_deg"] == 0.0 and m["free_rel_median"] == 0.0
+    assert m["latency_max_frames"] == 0.0

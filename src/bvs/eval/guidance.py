@@ -45,11 +45,14 @@ import numpy as np
 
 from ..dataset import Dataset, DatasetError, layout
 
-__all__ = ["GUIDANCE_KEYS", "AdviceRecord", "alert_latencies", "blocked_agreement",
+__all__ = ["GUIDANCE_KEYS", "ORACLE", "AdviceRecord", "alert_latencies", "blocked_agreement",
            "evaluate_guidance", "guidance_for", "guidance_json", "guidance_metrics",
            "guidance_table_md", "guidance_text", "write_guidance"]
 
 log = logging.getLogger("bvs.eval")
+
+#: ``detector`` name of the oracle: the ground-truth section as the estimate's section.
+ORACLE = "labels"
 
 #: The figures of every video and of ``overall``, in table order.
 GUIDANCE_KEYS = ("frames", "blocked_ref", "blocked_precision", "blocked_recall",
@@ -221,8 +224,8 @@ def _video_records(job: tuple) -> list[AdviceRecord]:
      advise_kw) = job
     root = Path(root)
     ds = Dataset(root)
-    det = registry.get(detector)
-    threshold = det.threshold(det.resolve(det_params))
+    det = None if detector == ORACLE else registry.get(detector)
+    threshold = None if det is None else det.threshold(det.resolve(det_params))
     camera = None
     ref_prev = est_prev = go_prev = None
     state = None
@@ -241,10 +244,13 @@ def _video_records(job: tuple) -> list[AdviceRecord]:
                                f"{type(exc).__name__}: {exc}") from None
         if camera is None:
             camera = _camera(root, gt.shape)
-        run = det.run(disp, det_params, camera=camera if det.needs_camera else None,
-                      state=state)
-        state = run.state
-        mask = run.score <= threshold
+        if det is None:                        # the oracle: the ground-truth section
+            mask = label
+        else:
+            run = det.run(disp, det_params, camera=camera if det.needs_camera else None,
+                          state=state)
+            state = run.state
+            mask = run.score <= threshold
         ref = advise(gt, label, camera, previous=ref_prev, **advise_kw)
         est = advise(disp, mask, camera, previous=est_prev, **advise_kw)
         ground_only = np.where(mask, disp, -1.0).astype(np.float32)
@@ -276,7 +282,9 @@ def evaluate_guidance(dataset: str | os.PathLike, out: str | os.PathLike | None 
         (as :func:`bvs.eval.evaluate`).
     detector, detector_params : a detector of :mod:`bvs.ground.registry` and its
         parameters (overrides of its defaults; for the thesis' ``block_size``,
-        ``max_deviation``, ``min_valid_fraction``), used at its operating threshold.
+        ``max_deviation``, ``min_valid_fraction``), used at its operating threshold;
+        :data:`ORACLE` (``"labels"``) takes the ground-truth section instead, so that
+        only the disparity differs from the reference.
     videos : list of str, optional
         Only these videos.
     workers : int
@@ -298,9 +306,9 @@ def evaluate_guidance(dataset: str | os.PathLike, out: str | os.PathLike | None 
     root = Path(dataset)
     ds = Dataset(root, videos)
     names = ds.videos
-    det = registry.get(detector)
     det_params = dict(detector_params or {})
-    det.resolve(det_params)                      # unknown names fail before any work
+    if detector != ORACLE:
+        registry.get(detector).resolve(det_params)   # unknown names fail before any work
     advise_kw = dict(corridor_width=float(corridor_width), stop_distance=float(stop_distance),
                      max_range=float(max_range))
     jobs = [(str(root), v, ds.labelled(v), stereo, dict(stereo_params or {}), detector,
