@@ -12,7 +12,8 @@ def test_describe_player_names_its_dynamic_outputs_and_commands(capsys):
     assert main(["modules", "--describe", "Player"]) == 0
     out = capsys.readouterr().out
     assert "    outputs out1..outN, one per channel: those listed in `channels`" in out
-    assert any(ln.split()[:2] == ["seek", "continue"] for ln in out.splitlines())
+    assert any(ln.split()[:3] == ["seek", "SECONDS", "continue"] for ln in out.splitlines())
+    assert any(ln.split()[:3] == ["skip", "[N]", "leave"] for ln in out.splitlines())
     assert out.index("shell commands:") < out.index("options:")
     assert main(["modules", "--describe", "Player", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)

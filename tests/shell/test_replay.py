@@ -195,6 +195,8 @@ def test_any_module_can_declare_commands(tmp_path):
     sh = Shell(system(tmp_path, "modules = b(Bumper)\n"))
     try:
         assert sorted(declared_commands(sh.system.module("b"))) == ["bump", "name"]
+        by_class = declared_commands(type(sh.system.module("b")))  # bvs modules --describe
+        assert [c.usage for c in by_class.values()] == ["[BY]", "WHO TIMES"]
         assert sh.execute("bump") == "b: count 1"            # command_status() after it
         assert sh.execute("bump b 5") == "b: count 6"
         assert sh.execute("name bo 2") == "b: bo bo"         # a string result is the reply
@@ -244,3 +246,20 @@ def test_interactive_replay_in_a_pty(tmp_path, walk):
         p.close(force=True)
     assert p.exitstatus == 0, p.before
     assert "Traceback" not in (p.before or "")
+
+
+def test_the_gui_command_line_reaches_the_player(tmp_path, walk):
+    pytest.importorskip("starlette")
+    from bvs.web.gui import GuiApp
+
+    s = system(tmp_path, f"modules = player(Player), r(Rec).in(player.out1)\n"
+                         f"[player]\nfile = {walk}\nchannels = cam/out\n")
+    try:
+        gui = GuiApp(s)
+        assert gui.command("step 3")["message"] == "round 3 (3 run)"
+        reply = gui.command("back 2")
+        assert reply["message"].startswith("player: next frame 0 of 10") and not reply["quit"]
+        gui.command("step")
+        assert [v for _, v in s.module("r").seen] == [0, 1, 2, 0]
+    finally:
+        s.quit()

@@ -84,8 +84,11 @@ def describe(cls) -> str:
     if _dynamic(cls):
         lines.append(f"    {_dynamic(cls)}")
     if _commands(cls):
+        from ..shell.module_commands import declared_commands
+
         lines.append("  shell commands:")
-        lines += [f"    {name:<16} {text}" for name, text in _commands(cls).items()]
+        for name, cmd in declared_commands(cls).items():
+            lines.append(f"    {f'{name} {cmd.usage}'.rstrip():<22} {cmd.help}")
     lines.append("  options:")
     for o in cls.declared_options():
         limits = f" [{o.range_text()}]" if o.range_text() else ""

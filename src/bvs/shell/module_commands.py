@@ -73,9 +73,12 @@ class ModuleCommand:
 
 
 def declared_commands(module: object) -> dict[str, ModuleCommand]:
-    """The commands a module's class declares in ``commands`` (see the module docstring)."""
+    """The commands a module (instance or class) declares in ``commands`` (see the module
+    docstring)."""
+    is_class = isinstance(module, type)
     found: dict[str, ModuleCommand] = {}
-    for name, help_text in dict(getattr(type(module), "commands", None) or {}).items():
+    for name, help_text in dict(getattr(module if is_class else type(module), "commands",
+                                        None) or {}).items():
         method = getattr(module, name, None)
         if not callable(method):
             continue  # a declaration without a method is not offered
@@ -85,6 +88,7 @@ def declared_commands(module: object) -> dict[str, ModuleCommand]:
             hints = {}
         params = tuple(p for p in inspect.signature(method).parameters.values()
                        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD))
+        params = params[1:] if is_class else params  # the class's function takes self
         types = tuple(_plain(hints.get(p.name, str)) for p in params)
         found[name] = ModuleCommand(name, str(help_text), params, types)
     return found
