@@ -9,6 +9,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ._workspace import buffer
+
 INVALID = np.float32(-10.0)
 #: rows (horizontal passes) and columns (vertical passes) next to the border that the
 #: adaptive mean and the median leave out of their temporary map (reference behaviour,
@@ -53,12 +55,10 @@ def left_right_check(d1: np.ndarray, d2: np.ndarray, threshold: float,
 
 
 @nb.njit(nogil=True, cache=True)
-def _speckles(d, sim, size):
+def _speckles(d, sim, size, seen, stack, members):
     h, w = d.shape
     out = d.copy()
-    seen = np.zeros((h, w), np.bool_)
-    stack = np.empty(h * w, np.int64)
-    members = np.empty(h * w, np.int64)
+    seen[:] = False
     for v0 in range(h):
         for u0 in range(w):
             if seen[v0, u0] or d[v0, u0] < 0:
@@ -111,7 +111,12 @@ def remove_speckles(d: np.ndarray, sim_threshold: float, size: int) -> np.ndarra
     >>> remove_speckles(d, 1, 2)[2].tolist()
     [3.0, 3.0, -10.0, 3.0, 3.0]
     """
-    return _speckles(np.ascontiguousarray(d, np.float32), float(sim_threshold), int(size))
+    d = np.ascontiguousarray(d, np.float32)
+    n = d.size
+    # scratch kept between calls (fresh pages cost more than the flood fill itself)
+    return _speckles(d, float(sim_threshold), int(size), buffer("speckle_seen", d.shape, np.bool_),
+                     buffer("speckle_stack", (n,), np.int32),
+                     buffer("speckle_members", (n,), np.int32))
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
@@ -144,10 +149,21 @@ def _gaps(d, width, extrapolate):
     out = d.copy()
     for v in nb.prange(h):
         _fill_line(out[v], w, width, extrapolate)
-    outt = np.ascontiguousarray(out.T)
-    for u in nb.prange(w):
-        _fill_line(outt[u], h, width, extrapolate)
-    return np.ascontiguousarray(outt.T)
+    # columns in blocks of 16: gathered into contiguous lines, filled, scattered back
+    nblk = (w + 15) // 16
+    for b in nb.prange(nblk):
+        u0 = b * 16
+        u1 = min(w, u0 + 16)
+        lines = np.empty((u1 - u0, h), np.float32)
+        for v in range(h):
+            for u in range(u0, u1):
+                lines[u - u0, v] = out[v, u]
+        for u in range(u0, u1):
+            _fill_line(lines[u - u0], h, width, extrapolate)
+        for v in range(h):
+            for u in range(u0, u1):
+                out[v, u] = lines[u - u0, v]
+    return out
 
 
 def interpolate_gaps(d: np.ndarray, gap_width: int, extrapolate: bool = False) -> np.ndarray:
