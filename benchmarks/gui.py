@@ -157,11 +157,13 @@ class Viewers:
         self.result = json.loads(out.strip().splitlines()[-1])
 
 
-def _per_round(system: bvs.BVS, rounds: int) -> tuple[float, float]:
-    """Wall and round-thread CPU seconds per round (every module runs in this thread)."""
-    t0, c0 = time.perf_counter(), time.thread_time()
+def _per_round(system: bvs.BVS, rounds: int) -> tuple[float, float, float]:
+    """Wall and round-thread CPU seconds per round (every module runs in this thread), and
+    the CPU seconds per wall second of the process's other threads (GUI, numba workers)."""
+    t0, c0, p0 = time.perf_counter(), time.thread_time(), time.process_time()
     system.step(rounds)
-    return (time.perf_counter() - t0) / rounds, (time.thread_time() - c0) / rounds
+    wall, mine = time.perf_counter() - t0, time.thread_time() - c0
+    return wall / rounds, mine / rounds, (time.process_time() - p0 - mine) / wall
 
 
 def compare(system: bvs.BVS, views: list[str], rounds: int, pairs: int) -> dict:
@@ -176,11 +178,15 @@ def compare(system: bvs.BVS, views: list[str], rounds: int, pairs: int) -> dict:
             frames += v.result["frames"]
         finally:
             srv.shutdown()
-    return {"without": statistics.median(w for w, _ in without),
-            "with": statistics.median(w for w, _ in with_gui),
-            "cpu_without": statistics.median(c for _, c in without),
-            "cpu_with": statistics.median(c for _, c in with_gui), "frames": frames,
-            "without_all": [w for w, _ in without], "with_all": [w for w, _ in with_gui]}
+    return {"without": statistics.median(w for w, _, _ in without),
+            "with": statistics.median(w for w, _, _ in with_gui),
+            "cpu_without": statistics.median(c for _, c, _ in without),
+            "cpu_with": statistics.median(c for _, c, _ in with_gui), "frames": frames,
+            # CPU of the other threads (the GUI's; numba's workers in both)
+            "gui_cpu": statistics.median(g for _, _, g in with_gui)
+            - statistics.median(g for _, _, g in without),
+            "without_all": [w for w, _, _ in without],
+            "with_all": [w for w, _, _ in with_gui]}
 
 
 def _system(tmp: str, specs: list[str], extra: str = "") -> bvs.BVS:
@@ -234,7 +240,8 @@ def main() -> None:
               + " | with: " + ", ".join(f"{x * 1e6:.2f}" for x in r["with_all"]))
         print(f"   round-thread CPU time: {r['cpu_without'] * 1e6:.2f} -> "
               f"{r['cpu_with'] * 1e6:.2f} us/round "
-              f"({(r['cpu_with'] - r['cpu_without']) * 1e6:+.2f} us)")
+              f"({(r['cpu_with'] - r['cpu_without']) * 1e6:+.2f} us); the GUI's threads used "
+              f"{100 * r['gui_cpu']:.0f} % of a core")
 
         print("\n2. figure 4.1 pipeline at 1028x768 (examples/ground_detection.conf)")
         sample = args.sample
@@ -259,7 +266,8 @@ def main() -> None:
               + " | with: " + ", ".join(f"{x * 1e3:.1f}" for x in r["with_all"]))
         print(f"   round-thread CPU time: {r['cpu_without'] * 1e3:.1f} -> "
               f"{r['cpu_with'] * 1e3:.1f} ms/round "
-              f"({100 * (r['cpu_with'] / r['cpu_without'] - 1):+.1f} %)")
+              f"({100 * (r['cpu_with'] / r['cpu_without'] - 1):+.1f} %); the GUI's threads used "
+              f"{100 * r['gui_cpu']:.0f} % of a core")
 
         print("\n3. viewport latency (1028x768 float32 map, colour-mapped to a 440x330 JPEG)")
         enc, client, n = latency(tmp, 20 if q else 100)
