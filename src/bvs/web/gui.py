@@ -388,11 +388,13 @@ class GuiApp:
 
 
 def _graph_shape(system: BVS) -> tuple:
+    """What a ``system`` event reports: modules, pools, connections and option values
+    (so that a ``set`` from the terminal shows in the page's forms too)."""
     return tuple((h.spec.id, h.pool, h.spec.library,
                   tuple(f"{p.source.module.id}.{p.source.name}" if p.source is not None
                         and p.source.module is not None else "" for p in
                         list(h.instance.inputs.values())),
-                  tuple(h.instance.outputs))
+                  tuple(h.instance.outputs), repr(h.instance.options()))
                  for h in list(system.modules.values()))
 
 

@@ -1,0 +1,100 @@
+"""bvs.web.gui_render: which values render how (images, colour maps, masks, text)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from bvs.web.gui_render import (
+    BAR_HEIGHT,
+    MASK_TINT,
+    checkerboard,
+    encode,
+    is_mask,
+    render,
+    valid_pixels,
+)
+
+
+def test_uint8_grey_and_bgr_images_as_they_are():
+    grey = np.arange(48, dtype=np.uint8).reshape(6, 8) * 5
+    r = render(grey, 64, 64)
+    assert r.kind == "image" and r.image is grey and r.text == "uint8 6x8"
+    bgr = np.random.default_rng(0).integers(0, 256, (6, 8, 3), dtype=np.uint8)
+    assert render(bgr, 64, 64).image is bgr
+
+
+def test_scaled_to_fit_keeping_the_aspect():
+    r = render(np.zeros((768, 1028, 3), np.uint8), 440, 330)
+    h, w = r.image.shape[:2]
+    assert w <= 440 and h <= 330 and abs(w / h - 1028 / 768) < 0.01
+
+
+def test_masks_bool_and_0_255_as_overlays():
+    m = np.zeros((10, 12), bool)
+    m[5:] = True
+    for value in (m, m.astype(np.uint8) * 255, m.astype(np.uint8)):
+        r = render(value, 64, 64)
+        assert r.kind == "mask" and r.image.shape == (10, 12, 4)
+        assert (r.image[5:] == MASK_TINT).all() and (r.image[:5] == 0).all()
+    assert "50% set" in render(m, 64, 64).text
+    assert not is_mask(np.array([[0, 7, 255]], np.uint8))
+    assert render(np.array([[0, 7, 255]], np.uint8), 64, 64).kind == "image"
+
+
+def test_float_maps_colour_mapped_over_the_valid_range_with_a_bar():
+    d = np.tile(np.linspace(0, 40, 20, dtype=np.float32), (10, 1))
+    d[0, 0] = np.nan
+    d[1, 1] = np.inf
+    d[:, -3:] = -10                                  # ELAS' invalid value
+    r = render(d, 64, 64)
+    assert r.kind == "colormap" and r.image.shape == (10 + BAR_HEIGHT, 20, 3)
+    assert r.range == (0.0, pytest.approx(40 * 16 / 19))
+    board = checkerboard(10, 20)
+    for y, x in ((0, 0), (1, 1), (5, 18)):
+        assert (r.image[y, x] == board[y, x]).all()  # invalid: the checkerboard
+    lo, hi = r.image[5, 0], r.image[5, 16]
+    assert (lo == cv2.applyColorMap(np.array([[0]], np.uint8), cv2.COLORMAP_TURBO)[0, 0]).all()
+    assert (hi == cv2.applyColorMap(np.array([[255]], np.uint8), cv2.COLORMAP_TURBO)[0, 0]).all()
+
+
+def test_valid_pixels_keeps_real_negative_values():
+    a = np.array([[-1.5, -0.5, 2.0]], np.float32)     # negatives with different values: data
+    assert valid_pixels(a).all()
+    b = np.array([[-10, -10, 2.0]], np.float32)       # one shared negative value: a sentinel
+    assert valid_pixels(b).tolist() == [[False, False, True]]
+    assert render(np.full((4, 4), -10, np.float32), 64, 64).kind == "colormap"  # all same
+
+
+def test_int_maps_and_forced_modes():
+    assert render(np.arange(12, dtype=np.uint16).reshape(3, 4), 64, 64).kind == "colormap"
+    assert render(np.arange(12, dtype=np.uint8).reshape(3, 4), 64, 64,
+                  mode="colormap").kind == "colormap"
+    d = np.array([[1.0, np.nan]], np.float32)
+    r = render(d, 64, 64, mode="mask")                 # a float map's valid pixels
+    assert r.kind == "mask" and r.image[0, 0, 3] > 0 and r.image[0, 1, 3] == 0
+
+
+@pytest.mark.parametrize("value, text", [(42, "42"), (2.5, "2.5"), ("hello", "hello"),
+                                         ({"a": 1}, "{'a': 1}"), (None, "None"),
+                                         (b"\x00\x01", "b'\\x00\\x01'")])
+def test_everything_else_as_text(value, text):
+    r = render(value, 200, 100)
+    assert r.kind == "text" and r.text == text and r.image.dtype == np.uint8
+
+
+def test_long_text_is_cut_and_arrays_of_objects_are_text():
+    r = render(list(range(10000)), 200, 100)
+    assert r.kind == "text" and len(r.text) < 400 and r.image.shape[0] <= 14 + 20 * 8
+    assert render(np.array(["a", "b"]), 64, 64).kind == "text"
+
+
+def test_encode_png_keeps_alpha_and_jpeg_drops_it():
+    rgba = np.zeros((4, 4, 4), np.uint8)
+    rgba[..., 1] = 200
+    rgba[..., 3] = 255
+    png = cv2.imdecode(np.frombuffer(encode(rgba, "png"), np.uint8), cv2.IMREAD_UNCHANGED)
+    assert png.shape == (4, 4, 4) and (png == rgba).all()
+    jpg = cv2.imdecode(np.frombuffer(encode(rgba, "jpg"), np.uint8), cv2.IMREAD_UNCHANGED)
+    assert jpg.shape == (4, 4, 3) and abs(int(jpg[..., 1].mean()) - 200) < 8
