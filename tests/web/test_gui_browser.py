@@ -313,3 +313,56 @@ def test_figure_4_1_graph_and_an_elas_viewport_that_changes(browser, sample, tmp
         page.close()
         srv.shutdown()
         s.quit()
+
+
+PICTURES = '''
+import numpy as np
+import bvs
+
+class Pictures(bvs.Module):
+    outImage = bvs.Output(np.ndarray)
+    outMask = bvs.Output(np.ndarray)
+
+    def execute(self):
+        r = self.info.round
+        img = np.full((60, 80, 3), 40 + 20 * r, np.uint8)
+        self.outImage.send(img)
+        m = np.zeros((60, 80), np.uint8)
+        m[30:] = 255
+        self.outMask.send(m)
+'''
+
+
+def test_several_viewports_and_a_mask_over_an_image(browser, tmp_path):
+    conf = write_conf(tmp_path, "modules = p(Pictures)\n")
+    (tmp_path / "mods" / "Pictures.py").write_text(PICTURES)
+    s = bvs.BVS(config=conf, log=False)
+    srv = start_gui(s)
+    page, errors = _open(browser, srv)
+    try:
+        s.step(2)
+        page.click('.port.out[data-key="p.outImage"]')
+        page.click('.port.out[data-key="p.outMask"]')
+        for key in ("p.outImage", "p.outMask"):
+            page.wait_for_selector(f'.viewport[data-key="{key}"][data-shown="2"]', timeout=15000)
+        mask = page.locator('.viewport[data-key="p.outMask"]')
+        assert mask.get_attribute("data-kind") == "mask"
+        assert page.locator('.viewport[data-key="p.outImage"]').get_attribute(
+            "data-kind") == "image"
+        assert mask.locator("img.over").is_hidden()
+        mask.locator("select").select_option("p.outImage")
+        _until(lambda: mask.locator("img.over").is_visible(), what="the overlay")
+        base, over = mask.locator("img").nth(0), mask.locator("img.over")
+        image_src = page.locator('.viewport[data-key="p.outImage"] img').nth(0).get_attribute(
+            "src")
+        assert base.get_attribute("src") == image_src and over.get_attribute("src") != image_src
+        # closing a viewport: the other one stays and its menu forgets the closed one
+        page.click('.viewport[data-key="p.outImage"] .bar button')
+        _until(lambda: page.locator(".viewport").count() == 1, what="the viewport to close")
+        assert mask.locator("select option").all_text_contents() == ["over: –"]
+        assert mask.locator("img.over").is_hidden()
+        assert not errors, errors
+    finally:
+        page.close()
+        srv.shutdown()
+        s.quit()

@@ -355,7 +355,7 @@ function closeView(key) {
   vp.box.remove();
   if (vp.url) URL.revokeObjectURL(vp.url);
   state.views.delete(key);
-  for (const v of state.views.values()) fillBases(v);
+  for (const v of state.views.values()) { fillBases(v); drawOverlay(v); }
   const port = document.querySelector(`.port.out[data-key="${CSS.escape(key)}"]`);
   if (port) port.classList.remove("open");
 }
