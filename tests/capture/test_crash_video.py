@@ -23,6 +23,7 @@ FPS = 15          # the recording's rounds (minRoundTime), so 2 s hold at most 3
 BITS = 12         # frame numbers painted as 12 black/white blocks, which JPEG keeps
 
 FRAMES = f'''
+    import os
     import numpy as np
     import bvs
 
@@ -37,8 +38,9 @@ FRAMES = f'''
             for b in range({BITS}):
                 img[16:32, 16 * b:16 * b + 16] = 255 if (i >> b) & 1 else 0
             self.out.send(img)
-            with open(self.count, "w") as fh:
+            with open(self.count + ".tmp", "w") as fh:
                 fh.write(str(i + 1))
+            os.replace(self.count + ".tmp", self.count)  # never read half-written
 '''
 
 
@@ -83,7 +85,7 @@ def test_sigkill_loses_at_most_two_seconds(tmp_path, fourcc):
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and proc.poll() is None:
-            if count.exists() and count.read_text() and int(count.read_text()) >= 3 * FPS + 7:
+            if count.exists() and int(count.read_text()) >= 3 * FPS + 7:
                 break
             time.sleep(0.05)
         assert proc.poll() is None, proc.communicate()[0]

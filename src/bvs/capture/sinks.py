@@ -213,6 +213,9 @@ class VideoSink:
         if self.sizes[node] is not None and self.sizes[node] != (w, h):
             raise BVSError(f"frame size {w}x{h} differs from {self.sizes[node][0]}x"
                            f"{self.sizes[node][1]} of the video {self.files[node]} being written")
+        opened = self._opened_at[node]
+        if opened is not None and time.monotonic() - opened >= self.segment_duration:
+            self._close_segment(node)  # due: do not wait for the timer (a starved thread)
         if self.writers[node] is None:
             self._open_writer(node, w, h)
         if self.writers[node].write(frame) is False:
@@ -250,8 +253,11 @@ class VideoSink:
             with self._lock:
                 for i, t in enumerate(self._opened_at):
                     if t is not None and now - t >= self.segment_duration:
-                        self.writers[i].release()
-                        self.writers[i], self._opened_at[i] = None, None
+                        self._close_segment(i)
+
+    def _close_segment(self, node: int) -> None:
+        self.writers[node].release()
+        self.writers[node], self._opened_at[node] = None, None
 
     def close(self) -> None:
         """Finalise every open file (idempotent)."""
