@@ -42,6 +42,20 @@ def test_layer_is_tbb_when_installed():
     assert out.strip() == "tbb"
 
 
+def test_tbb_chosen_by_the_user_is_loadable():
+    try:
+        importlib.metadata.distribution("tbb")
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip("the tbb package is not installed")
+    env = {**os.environ, "NUMBA_THREADING_LAYER": "tbb"}
+    code = ("import numpy as np, numba; from bvs import elas; "
+            "r = np.random.default_rng(0).integers(0, 256, (40, 60), dtype=np.uint8); "
+            "elas.match(np.roll(r, 3, 1), r, disp_max=8); print(numba.threading_layer())")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True, timeout=300).stdout
+    assert out.strip() == "tbb"
+
+
 def test_users_layer_choice_wins():
     env = {**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}
     code = ("import numpy as np, numba; from bvs import elas; "

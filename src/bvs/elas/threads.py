@@ -59,17 +59,20 @@ def _preload_tbb() -> bool:
 def choose_layer() -> str | None:
     """Make numba use TBB when it can; return the layer chosen here (None: left as is).
 
-    Does nothing when ``NUMBA_THREADING_LAYER`` is set or numba has started its threads
-    already (its layer is then fixed for the process).
+    ``NUMBA_THREADING_LAYER`` set by the user is kept (TBB's library is still loaded when
+    that choice may use it); nothing changes once numba has started its threads (its
+    layer is then fixed for the process).
     """
-    if os.environ.get("NUMBA_THREADING_LAYER"):
+    chosen = os.environ.get("NUMBA_THREADING_LAYER", "").strip().lower()
+    if chosen not in ("", "default", "tbb", "safe", "threadsafe", "forksafe"):
         return None
     try:
         numba.threading_layer()
         return None  # a parallel kernel has run: the layer is fixed
     except ValueError:
         pass
-    if _tbb_importable() or (_preload_tbb() and _tbb_importable()):
+    ok = _tbb_importable() or (_preload_tbb() and _tbb_importable())
+    if ok and not chosen:
         numba.config.THREADING_LAYER = "tbb"
         return "tbb"
     return None
