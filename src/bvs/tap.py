@@ -31,7 +31,11 @@ if TYPE_CHECKING:
     from .connector import Meta, OutputPort
     from .framework import BVS
 
-__all__ = ["Sample", "Tap", "describe_system"]
+__all__ = ["Sample", "Tap", "TapTimeout", "describe_system"]
+
+
+class TapTimeout(BVSError):
+    """A tap could not be attached in time: a module is still in execute()."""
 
 
 class Sample(NamedTuple):
@@ -95,7 +99,15 @@ class Tap:
         self._cond = threading.Condition()
         self._waiting = 0
         self.closed = False
-        self._control.submit(self._attach).result(timeout)
+        fut = self._control.submit(self._attach)
+        try:
+            fut.result(timeout)
+        except TimeoutError:
+            if fut.cancel():  # still queued: withdrawn, nothing attached
+                stuck = ", ".join(m for m, _ in self._control.in_execute()) or "none"
+                raise TapTimeout(f"tap {module_id}.{output}: not attached within "
+                                 f"{timeout:g} s; modules in execute(): {stuck}") from None
+            fut.result()      # it was being applied: attached after all
 
     # -- the round side: between rounds, no pool running ---------------------------------
 

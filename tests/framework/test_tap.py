@@ -6,11 +6,13 @@ from __future__ import annotations
 import json
 import textwrap
 import threading
+import time
 
 import numpy as np
 import pytest
 
 import bvs
+from bvs.tap import Tap
 from tests.support.framework import system, write_conf
 
 CHAIN = ("modules = s(Src)\nmodules += {p1}t(Twice).inValue(s.out)\n"
@@ -213,3 +215,42 @@ def test_jsonable_numbers_and_objects():
 
     assert jsonable({"a": (1, np.float32(2.5)), 3: float("nan"), "o": object}) == {
         "a": [1, 2.5], "3": "nan", "o": str(object)}
+
+
+STUCK = '''
+import threading
+import bvs
+
+GATE = threading.Event()
+
+class Stuck(bvs.Module):
+    out = bvs.Output(int)
+
+    def execute(self):
+        GATE.wait(30)
+        self.out.send(self.info.round)
+'''
+
+
+def test_a_tap_not_attached_in_time_is_withdrawn(tmp_path):
+    import sys
+
+    from bvs.tap import TapTimeout
+
+    path = write_conf(tmp_path, "modules = x(Stuck)\n")
+    (tmp_path / "mods" / "Stuck.py").write_text(STUCK)
+    with bvs.BVS(config=path, log=False) as s:
+        gate = sys.modules[type(s.module("x")).__module__].GATE
+        s.run(block=False)
+        try:
+            while not s.in_execute():
+                time.sleep(0.01)
+            with pytest.raises(TapTimeout, match=r"tap x\.out: not attached within 0\.2 s; "
+                                                 r"modules in execute\(\): x"):
+                Tap(s, "x", "out", timeout=0.2)
+        finally:
+            gate.set()
+            s.pause()
+        s.step()
+        assert s.control.observers == []                  # the withdrawn attach never ran
+        assert s.tap("x", "out").latest()[1] is not None

@@ -46,7 +46,7 @@ from starlette.responses import JSONResponse, Response, StreamingResponse
 from starlette.routing import Route
 
 from ..errors import BVSError
-from ..tap import Tap, describe_system, jsonable, statistics
+from ..tap import Tap, TapTimeout, describe_system, jsonable, statistics
 from . import gui_render
 from .security import json_body
 from .server import WebServer
@@ -270,6 +270,8 @@ class GuiApp:
                 return error(400, f"mode must be one of {', '.join(gui_render.KINDS)}")
             try:
                 v = await anyio.to_thread.run_sync(self.view, mid, out)
+            except TapTimeout as exc:  # a module stuck in execute(): try again later
+                return error(503, str(exc))
             except BVSError as exc:
                 return error(404, str(exc))
             if after >= 0 and wait > 0 and v.tap.seq <= after:
