@@ -190,7 +190,10 @@ class Tap:
         return s if ok and not self.closed and s is not None and s.seq > seq else None
 
     def close(self, timeout: float | None = 10.0) -> None:
-        """Stop observing (between rounds); wakes every :meth:`wait_next`. Idempotent."""
+        """Stop observing (between rounds); wakes every :meth:`wait_next`. Idempotent.
+
+        Returns after ``timeout`` seconds at most; the detachment then happens at the next
+        barrier (a module is stuck in execute())."""
         if self.closed:
             return
         self.closed = True
@@ -198,8 +201,11 @@ class Tap:
             self._cond.notify_all()
         if self._control.stopped and not self._control.busy:
             self._detach()
-        else:
+            return
+        try:
             self._control.submit(self._detach).result(timeout)
+        except TimeoutError:
+            pass  # a module is stuck in execute(): the detach stays queued for the barrier
 
     def __enter__(self) -> Tap:
         return self
