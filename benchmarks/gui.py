@@ -8,7 +8,8 @@
    sample: the same comparison with viewports of cap.out1, calib.out2, elas.outL and
    ground.out1.
 3. Viewport latency: a source at 20 rounds/s; from its send() (the value's stamp) to the
-   encoded frame (``X-BVS-Rendered``) and to the HTTP client having it, median.
+   encoded frame (``X-BVS-Rendered``), to the HTTP client having it, and to the frame
+   shown by the page in headless Chromium (its image loaded), median.
 
 The viewers run in a process of their own, as a browser would (4 long-polling clients at
 10 fps asking for 440x330 frames as the page does, plus one reader of the live stream).
@@ -212,6 +213,42 @@ def latency(tmp: str, samples: int) -> tuple[float, float, int]:
         len(r["encoded_ms"])
 
 
+def browser_latency(tmp: str, seconds: float) -> tuple[float, int] | None:
+    """Median ms from send() to the frame shown in headless Chromium (None: no browser)."""
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        return None
+    from bvs.web.gui_screenshot import BROWSER_ARGS, CHROMIUM
+
+    if not Path(CHROMIUM).is_file():
+        return None
+    got: dict[str, float] = {}
+    with _system(tmp, ["big(Big)"], "minRoundTime = 50\n") as s:
+        srv = start_gui(s)
+        try:
+            s.run(block=False)
+            with sync_playwright() as pw:
+                b = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
+                                       args=BROWSER_ARGS)
+                page = b.new_page(viewport={"width": 1200, "height": 900})
+                page.goto(srv.url)
+                page.wait_for_selector("#app[data-state=ready]")
+                page.click('.port.out[data-key="big.outDisp"]')
+                vp = page.locator('.viewport[data-key="big.outDisp"]')
+                end = time.monotonic() + seconds
+                while time.monotonic() < end:
+                    shown, ms = vp.get_attribute("data-shown"), vp.get_attribute("data-latency")
+                    if shown and ms:
+                        got[shown] = float(ms)
+                    time.sleep(0.01)
+                b.close()
+            s.pause()
+        finally:
+            srv.shutdown()
+    return (statistics.median(got.values()), len(got)) if got else None
+
+
 def main() -> None:
     if sys.argv[1:2] == ["--viewer"]:
         return _viewer_process(sys.argv[2:])
@@ -273,6 +310,12 @@ def main() -> None:
         enc, client, n = latency(tmp, 20 if q else 100)
         print(f"   send() -> encoded frame: median {enc:.1f} ms;  send() -> HTTP client: "
               f"median {client:.1f} ms  ({n} frames)")
+        page = browser_latency(tmp, 3 if q else 8)
+        if page is None:
+            print("   send() -> shown in the page: no Chromium/playwright, not measured")
+        else:
+            print(f"   send() -> shown in headless Chromium (image decoded): median "
+                  f"{page[0]:.1f} ms  ({page[1]} frames)")
 
 
 if __name__ == "__main__":

@@ -414,6 +414,8 @@ async function viewLoop(vp) {
       vp.img.hidden = false;
       await new Promise((res) => { vp.img.onload = res; vp.img.onerror = res; drawOverlay(vp); if (vp.kind === "mask" && !vp.over.hidden) res(); });
       vp.box.dataset.shown = String(vp.seq);
+      const stamp = r.headers.get("X-BVS-Stamp");   // send() time, ns: latency to the page
+      if (stamp) vp.box.dataset.latency = (Date.now() - Number(stamp) / 1e6).toFixed(1);
       // other masks drawn over this one follow it
       for (const o of state.views.values()) if (o !== vp && o.base.value === vp.key) drawOverlay(o);
       if (old) setTimeout(() => URL.revokeObjectURL(old), 1000);
