@@ -1,5 +1,7 @@
 """Frames per second of the ground-detection core (bvs.ground.detect + pixel mask),
-single core, at the thesis resolution 1028x768 and at half resolution 514x384.
+single core, at the thesis resolution 1028x768 and at half resolution 514x384; and the
+same for the registry's ``refined`` detector side by side with ``thesis`` (score + mask at
+the default threshold, ``Detector.mask``).
 
 Disparity maps: an analytic ground plane with boxes (all valid), and the same with 10 %
 invalid pixels (ELAS-like holes), which takes the masked path. Also times the eval's
@@ -19,13 +21,17 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+
+cv2.setNumThreads(1)   # refined uses cv2.resize: one core, as numpy
 
 ROOT = Path(__file__).resolve().parents[1]
 
 from bvs import ground  # noqa: E402
 from bvs.eval.frame import frame_curve  # noqa: E402
 from bvs.eval.metrics import frame_metrics  # noqa: E402
+from bvs.ground import registry  # noqa: E402
 from bvs.testing.scenes import add_box, ground_plane  # noqa: E402
 
 
@@ -75,6 +81,20 @@ def main():
             kind = "10% invalid" if holes else "all valid"
             print(f"{w}x{h:<4} {kind:>12} {fps:>16.0f} {fps / 500:>10.2f}x {1000 / fps:>9.2f} "
                   f"{efps:>15.0f}")
+    print()
+    print("registry detectors, Detector.mask (score + mask at the default threshold)")
+    print(f"{'map':>9} {'data':>12} {'thesis fps':>11} {'refined fps':>12} {'vs 100 fps':>11} "
+          f"{'refined ms':>11}")
+    thesis, refined = registry.get("thesis"), registry.get("refined")
+    for h, w in ((768, 1028), (384, 514)):
+        for holes in (False, True):
+            d = scene(h, w, holes)
+            # interleaved, best of 5 each: the machine is shared
+            t_fps = timeit(lambda d=d: thesis.mask(d))
+            r_fps = timeit(lambda d=d: refined.mask(d))
+            kind = "10% invalid" if holes else "all valid"
+            print(f"{w}x{h:<4} {kind:>12} {t_fps:>11.0f} {r_fps:>12.0f} {r_fps / 100:>10.2f}x "
+                  f"{1000 / r_fps:>11.2f}")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from .registry import BlockScore, Detector, Output, register
 __all__ = ["PARAMETERS", "cell_moments", "window_gradients"]
 
 PARAMETERS = ParamSet("refined parameter", (
-    Param("threshold", float, 2.0, "accessible while the score stays at most this (in units "
+    Param("threshold", float, 1.5, "accessible while the score stays at most this (in units "
           "of the bottom rows' spread, see noise_floor)", low=0.0),
     Param("cell", int, 0, "cell edge in pixels (the output resolution); 0: the image width "
           "/ 32 in multiples of 4 (16 at 514 px, 32 at 1028 px)", low=0),
@@ -48,6 +48,10 @@ PARAMETERS = ParamSet("refined parameter", (
     Param("fine_weight", float, 0.5, "weight of the fine window's score", low=0.0),
     Param("noise_floor", float, 0.2, "> 0: divide the score by this plus the median score "
           "of the bottom prior_rows (a noise-adaptive threshold)", low=0.0),
+    Param("plane", float, 0.3, "> 0: also this times the cell's distance to the frame's "
+          "ground plane in disparity space, in σ (0: off)", low=0.0),
+    Param("tolerate", int, 1, "a cell blocks the column only when the next this many "
+          "cells above it score as high (0: the thesis' search)", low=0),
     Param("score", str, "angle", "angle: the thesis' |θ - π/2|; vector: |g - g0|/|g0|"),
     Param("magnitude", float, 0.6, "with score=angle: also max(…, magnitude·|ln(|g|/|g0|)|) "
           "(0: off)", low=0.0),
@@ -104,26 +108,36 @@ def window_gradients(m: dict[str, np.ndarray], cell: int, radius: int
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Least-squares ``gx, gy`` (disparity per pixel) of the window of ``(2r + 1)²`` cells
     around every cell (clipped at the borders), and the window's valid fraction."""
-    ny, nx = m["n"].shape
-    acc = {k: np.zeros((ny, nx)) for k in _MOMENTS}
-    area = np.zeros((ny, nx))
-    pad = {k: np.pad(m[k], radius) for k in _MOMENTS}
-    inside = np.pad(np.ones((ny, nx)), radius)
-    for dy in range(-radius, radius + 1):
-        for dx in range(-radius, radius + 1):
-            sl = (slice(radius + dy, radius + dy + ny), slice(radius + dx, radius + dx + nx))
-            ox, oy = dx * cell, dy * cell     # cell origin relative to the centre cell's
-            n, sx, sy, sd = pad["n"][sl], pad["x"][sl], pad["y"][sl], pad["d"][sl]
-            acc["n"] += n
-            acc["x"] += sx + ox * n
-            acc["y"] += sy + oy * n
-            acc["xx"] += pad["xx"][sl] + 2 * ox * sx + ox * ox * n
-            acc["yy"] += pad["yy"][sl] + 2 * oy * sy + oy * oy * n
-            acc["xy"] += pad["xy"][sl] + ox * sy + oy * sx + ox * oy * n
-            acc["d"] += sd
-            acc["xd"] += pad["xd"][sl] + ox * sd
-            acc["yd"] += pad["yd"][sl] + oy * sd
-            area += inside[sl]
+    import cv2
+
+    # Window sums as separable correlations (zero outside the map): with the cell offsets
+    # ox = dx·cell, oy = dy·cell of the window's cells, e.g. Σ(x + ox)·n = B(Σx) + cell·Kx(n)
+    # where B sums the window and Kx weighs column dx by dx.
+    r = int(radius)
+    one = np.ones(2 * r + 1)
+    lin = np.arange(-r, r + 1, dtype=np.float64)
+
+    def corr(a: np.ndarray, kx: np.ndarray, ky: np.ndarray) -> np.ndarray:
+        return cv2.sepFilter2D(a, cv2.CV_64F, kx, ky, borderType=cv2.BORDER_CONSTANT)
+
+    def box(a: np.ndarray) -> np.ndarray:
+        return corr(a, one, one)
+
+    c = float(cell)
+    n = m["n"]
+    acc = {
+        "n": box(n),
+        "x": box(m["x"]) + c * corr(n, lin, one),
+        "y": box(m["y"]) + c * corr(n, one, lin),
+        "xx": box(m["xx"]) + 2 * c * corr(m["x"], lin, one) + c * c * corr(n, lin * lin, one),
+        "yy": box(m["yy"]) + 2 * c * corr(m["y"], one, lin) + c * c * corr(n, one, lin * lin),
+        "xy": box(m["xy"]) + c * corr(m["y"], lin, one) + c * corr(m["x"], one, lin)
+        + c * c * corr(n, lin, lin),
+        "d": box(m["d"]),
+        "xd": box(m["xd"]) + c * corr(m["d"], lin, one),
+        "yd": box(m["yd"]) + c * corr(m["d"], one, lin),
+    }
+    area = box(np.ones(n.shape))
     n = np.maximum(acc["n"], 1.0)
     mx, my, md = acc["x"] / n, acc["y"] / n, acc["d"] / n
     cxx = acc["xx"] / n - mx * mx
@@ -192,13 +206,47 @@ def cell_scores(disparity: np.ndarray, p: dict[str, Any]) -> np.ndarray:
     if p["noise_floor"] > 0:     # in units of the bottom rows' own spread (+ a floor)
         spread = _prior(s, np.isfinite(s), p["prior_rows"])
         s = s / (p["noise_floor"] + (spread if np.isfinite(spread) else 0.0))
+    if p["plane"] > 0:
+        s = np.maximum(s, p["plane"] * plane_residual(m, c, disparity.shape, p))
     return s
+
+
+def plane_residual(m: dict[str, np.ndarray], c: int, shape: tuple[int, int],
+                   p: dict[str, Any]) -> np.ndarray:
+    """Per cell, ``|d̄ - (a·u + b·v + e)| / σ``: the cell's mean disparity against the
+    ground plane of the frame in disparity space (a 3D plane is one there), fitted by
+    iteratively reweighted least squares from the bottom ``prior_rows`` (the ground
+    assumption), with inliers within 3σ, σ = 1.4826·MAD of the inlier residuals + 0.1 px.
+    Cells without valid pixels: ``+inf``."""
+    r0, ny, nx = block_grid(shape, c)
+    n = m["n"]
+    ok = n > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        md = m["d"] / n
+        u = m["x"] / n + (np.arange(nx) * c)[None, :]
+        v = m["y"] / n + (r0 + np.arange(ny) * c)[:, None]
+    use = ok.copy()
+    use[: max(0, ny - p["prior_rows"])] = False
+    coef = np.zeros(3)
+    sigma = np.inf
+    for _ in range(4):
+        if use.sum() < 3:
+            return np.where(ok, np.inf, np.inf)
+        a = np.column_stack((u[use], v[use], np.ones(int(use.sum()))))
+        coef = np.linalg.lstsq(a * np.sqrt(n[use])[:, None], md[use] * np.sqrt(n[use]),
+                               rcond=None)[0]
+        res = np.where(ok, md - (coef[0] * u + coef[1] * v + coef[2]), np.inf)
+        sigma = 1.4826 * float(np.median(np.abs(res[use] - np.median(res[use])))) + 0.1
+        use = ok & (np.abs(res) <= 3 * sigma)
+    return np.where(ok, np.abs(res) / sigma, np.inf)
 
 
 def _score(disparity: np.ndarray, p: dict[str, Any], *, image=None, camera=None,
            state=None) -> Output:
     d = np.asarray(disparity)
     s = cell_scores(d, p)
+    for _ in range(p["tolerate"]):   # a cell blocks only with the cell above it
+        s = np.minimum(s, np.vstack((s[:1], s[:-1])))
     crit = np.maximum.accumulate(s[::-1], axis=0)[::-1]
     c = cell_size(d.shape[1], p["cell"])
     return Output(blocks=BlockScore(crit, c, (int(d.shape[0]), int(d.shape[1]))),
