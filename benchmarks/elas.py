@@ -87,6 +87,13 @@ def ms(fn):
     return (time.perf_counter() - t0) * 1e3
 
 
+def cpu_ms(fn):
+    """Wall and process CPU milliseconds of ``fn()`` (CPU time is robust to other jobs)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
+
+
 @contextmanager
 def busy_core():
     """A busy-loop subprocess keeping one core busy for the block."""
@@ -101,17 +108,21 @@ def busy_core():
 
 def interleaved(left, right, rounds, matcher, stages=None):
     """Median ms of ours (1 thread), ours (2 threads) and SGBM, round by round."""
-    res = {"1": [], "2": [], "sgbm": []}
+    res = {"1": [], "2": [], "sgbm": [], "cpu1": [], "cpusgbm": []}
     per = []
     elas.match(left, right, threads=1)
     elas.match(left, right, threads=2)
     matcher.compute(left, right)
     for _ in range(rounds):
         t = {}
-        res["1"].append(ms(lambda t=t: elas.match(left, right, threads=1, timings=t)))
+        wall, cpu = cpu_ms(lambda t=t: elas.match(left, right, threads=1, timings=t))
+        res["1"].append(wall)
+        res["cpu1"].append(cpu)
         per.append(t)
         res["2"].append(ms(lambda: elas.match(left, right, threads=2)))
-        res["sgbm"].append(ms(lambda: matcher.compute(left, right)))
+        wall, cpu = cpu_ms(lambda: matcher.compute(left, right))
+        res["sgbm"].append(wall)
+        res["cpusgbm"].append(cpu)
     med = {k: float(np.median(v)) for k, v in res.items()}
     if stages is not None:
         stages.update({k: float(np.median([p.get(k, 0.0) for p in per])) for k in STAGES})
@@ -121,10 +132,10 @@ def interleaved(left, right, rounds, matcher, stages=None):
 def speed_table(lines, pairs, rounds):
     matcher = sgbm()
     lines += ["| pair | size | ours 1 thread (ms) | ours 2 threads (ms) | SGBM 3-way 1 thread "
-              "(ms) | ours 1 thr / SGBM | ours 2 thr / SGBM | libelas / SGBM |",
-              "|---|---|---|---|---|---|---|---|"]
+              "(ms) | ours 1 thr / SGBM | same, CPU time | ours 2 thr / SGBM | libelas / SGBM |",
+              "|---|---|---|---|---|---|---|---|---|"]
     stages = {}
-    r1, r2 = [], []
+    r1, r2, rc = [], [], []
     for name in pairs:
         left, right = load(name)
         st = {} if name in SET1 else None
@@ -133,12 +144,14 @@ def speed_table(lines, pairs, rounds):
             stages[name] = st
         r1.append(m["1"] / m["sgbm"])
         r2.append(m["2"] / m["sgbm"])
+        rc.append(m["cpu1"] / m["cpusgbm"])
         lines.append(f"| {name} | {left.shape[1]}x{left.shape[0]} | {m['1']:.0f} | "
-                     f"{m['2']:.0f} | {m['sgbm']:.0f} | {r1[-1]:.2f} | {r2[-1]:.2f} | "
-                     f"{LIBELAS_RATIO[name]:.2f} |")
+                     f"{m['2']:.0f} | {m['sgbm']:.0f} | {r1[-1]:.2f} | {rc[-1]:.2f} | "
+                     f"{r2[-1]:.2f} | {LIBELAS_RATIO[name]:.2f} |")
         print(lines[-1], flush=True)
     lines += ["", f"Ratio ranges: 1 thread {min(r1):.2f}-{max(r1):.2f} (median "
-              f"{np.median(r1):.2f}), 2 threads {min(r2):.2f}-{max(r2):.2f} (median "
+              f"{np.median(r1):.2f}; CPU time {min(rc):.2f}-{max(rc):.2f}, median "
+              f"{np.median(rc):.2f}), 2 threads {min(r2):.2f}-{max(r2):.2f} (median "
               f"{np.median(r2):.2f}); goals 0.80 and 0.55.", ""]
     names = [n for n in SET1 if n in stages]
     lines += ["Per-stage breakdown, 1 thread (ms, median of the rounds; libelas aloe from "

@@ -188,46 +188,53 @@ def interpolate_gaps(d: np.ndarray, gap_width: int, extrapolate: bool = False) -
     return _gaps(np.ascontiguousarray(d, np.float32), width, bool(extrapolate))
 
 
+#: tap offsets of the 8-tap adaptive mean (reference behaviour, measured on the oracle);
+#: compile-time constants, so that the tap loop unrolls and the pixel loop vectorises
+AMEAN_TAPS = (-4, 3)
+_LO, _HI = AMEAN_TAPS
+
+
 @nb.njit(nogil=True, cache=True, inline="always")
-def _amean_at(src, i, step, lo, hi, c, near, far):
+def _amean_taps(src, i, step, c, near, far):
+    # branch-free; the taps are summed in order and an invalid one adds exactly 0
     sw = 0.0
     s = 0.0
-    for k in range(lo, hi + 1):
+    for k in range(_LO, _HI + 1):
         x = src[i + k * step]
-        if x < 0:
-            continue
         delta = abs(x - c)
-        wgt = (1.0 if delta < near else 0.0) + (1.0 if delta < far else 0.0)
+        wgt = (((1.0 if delta < near else 0.0) + (1.0 if delta < far else 0.0))
+               * (1.0 if x >= 0 else 0.0))
         sw += wgt
         s += wgt * x
-    return s / sw if sw > 0 else c
+    return sw, s
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _amean(d, lo, hi, near, far, border):
+def _amean(d, near, far, border):
     h, w = d.shape
     flat = d.ravel()
     tmp = np.empty_like(d)
+    tflat = tmp.ravel()
     for v in nb.prange(h):
         for u in range(w):
             tmp[v, u] = 0.0 if d[v, u] >= 0 else d[v, u]
         if border <= v < h - border:
-            for u in range(-lo, w - hi):
-                c = d[v, u]
+            for u in range(-_LO, w - _HI):
+                i = v * w + u
+                c = flat[i]
+                sw, s = _amean_taps(flat, i, 1, c, near, far)
                 if c >= 0:
-                    tmp[v, u] = _amean_at(flat, v * w + u, 1, lo, hi, c, near, far)
+                    tflat[i] = s / sw if sw > 0 else c
     out = d.copy()
-    tflat = tmp.ravel()
-    for v in nb.prange(-lo, h - hi):
+    oflat = out.ravel()
+    for v in nb.prange(-_LO, h - _HI):
         for u in range(border, w - border):
-            c = tmp[v, u]
+            i = v * w + u
+            c = tflat[i]
+            sw, s = _amean_taps(tflat, i, w, c, near, far)
             if c >= 0:
-                out[v, u] = _amean_at(tflat, v * w + u, w, lo, hi, c, near, far)
+                oflat[i] = s / sw if sw > 0 else c
     return out
-
-
-#: tap offsets of the 8-tap adaptive mean (reference behaviour, measured on the oracle)
-AMEAN_TAPS = (-4, 3)
 
 
 def adaptive_mean(d: np.ndarray, near: float = 2.0, far: float = 8.0) -> np.ndarray:
@@ -253,8 +260,7 @@ def adaptive_mean(d: np.ndarray, near: float = 2.0, far: float = 8.0) -> np.ndar
     >>> bool(5 < adaptive_mean(d)[10, 10] < 6), float(adaptive_mean(d)[10, 3])
     (True, 0.0)
     """
-    return _amean(np.ascontiguousarray(d, np.float32), AMEAN_TAPS[0], AMEAN_TAPS[1],
-                  float(near), float(far), FILTER_BORDER)
+    return _amean(np.ascontiguousarray(d, np.float32), float(near), float(far), FILTER_BORDER)
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
