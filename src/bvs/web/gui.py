@@ -538,7 +538,10 @@ def start_gui_from_args(shell: Shell, args: Any, out: Any = None) -> GuiServer |
     host = args.gui_host or "127.0.0.1"
     from .server import is_loopback
 
-    remote = not is_loopback(host)
+    try:
+        remote = not is_loopback(host)
+    except BVSError as exc:  # the web layer names its own --host
+        raise BVSError(str(exc).replace("--host", "--gui-host", 1)) from None
     if remote:
         print(f"bvs run: warning: --gui-host {host}: the GUI is reachable from other "
               "machines; anyone who has the token URL can control this system",
