@@ -69,7 +69,7 @@ def test_parameters_change_the_result_and_the_cache_key(dataset, tmp_path):
                        detector_params={"cell": 8}, progress=False, plots=False,
                        return_frames=True)
     assert not any(r.cached for r in b["frames"])
-    assert a["config"]["detector_params"]["cell"] == 16
+    assert a["config"]["detector_params"]["cell"] == 0        # auto: the image width / 32
     assert b["config"]["detector_params"]["cell"] == 8
     again = beval.evaluate(dataset, tmp_path / "o", stereo="gt", detector="refined",
                            progress=False, plots=False, return_frames=True)

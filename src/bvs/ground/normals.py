@@ -31,7 +31,7 @@ from .registry import Detector, Output, register
 __all__ = ["PARAMETERS", "ground_normal", "surface_normals"]
 
 PARAMETERS = ParamSet("normals parameter", (
-    Param("threshold", float, float(np.pi / 8), "accessible within this angle of the ground "
+    Param("threshold", float, 1.0, "accessible within this angle of the ground "
           "normal, rad", low=0.0),
     Param("window", int, 9, "box filter edge before the gradients, px (1: none)", low=1),
     Param("ground_rows", float, 0.1, "bottom fraction of the image the ground normal is "

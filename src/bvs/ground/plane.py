@@ -28,7 +28,7 @@ from .registry import Detector, Output, register
 __all__ = ["PARAMETERS", "fit_plane", "points"]
 
 PARAMETERS = ParamSet("ransac_plane parameter", (
-    Param("threshold", float, 0.1, "accessible within this distance of the plane, m",
+    Param("threshold", float, 0.2, "accessible within this distance of the plane, m",
           low=0.0),
     Param("inlier_distance", float, 0.05, "RANSAC inlier distance, m", low=0.0),
     Param("iterations", int, 200, "RANSAC hypotheses", low=1),

@@ -27,7 +27,7 @@ from .registry import Detector, Output, register
 __all__ = ["PARAMETERS", "ground_profile", "v_disparity"]
 
 PARAMETERS = ParamSet("vdisparity parameter", (
-    Param("threshold", float, 1.0, "accessible within this many disparity px of the profile",
+    Param("threshold", float, 3.0, "accessible within this many disparity px of the profile",
           low=0.0),
     Param("bin", float, 1.0, "disparity bin width of the v-disparity image, px", low=0.01),
     Param("min_votes", int, 3, "a v-disparity cell with fewer pixels is empty", low=1),
