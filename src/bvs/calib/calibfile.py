@@ -26,6 +26,8 @@ Single-camera calibrations use the same file with camera 2 = camera 1, R = I, T 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import cv2
@@ -34,8 +36,8 @@ import numpy as np
 from ..errors import BVSError
 
 __all__ = [
-    "REQUIRED_KEYS", "StereoCalibration", "load_calibration", "rectify_maps", "rectify_pair",
-    "save_calibration",
+    "REQUIRED_KEYS", "StereoCalibration", "load_calibration", "open_calibration", "rectify_maps",
+    "rectify_pair", "save_calibration",
 ]
 
 _MATRIX_KEYS = (
@@ -135,13 +137,14 @@ def save_calibration(path: str | os.PathLike, calib: StereoCalibration) -> None:
         fs.release()
 
 
-def load_calibration(path: str | os.PathLike) -> StereoCalibration:
-    """Read a calibration file written by :func:`save_calibration` (or the synthetic generator).
+@contextmanager
+def open_calibration(path: str | os.PathLike) -> Iterator[cv2.FileStorage]:
+    """Open a calibration file for reading; the storage is released on leaving the block.
 
     Raises
     ------
     BVSError
-        When the file is missing, unreadable, or lacks a required key (the message names both).
+        When the file is missing, cannot be parsed or cannot be opened (the message names it).
     """
     path = os.fspath(path)
     if not os.path.isfile(path):
@@ -153,6 +156,21 @@ def load_calibration(path: str | os.PathLike) -> StereoCalibration:
     if not fs.isOpened():
         raise BVSError(f"{path}: cannot open calibration file")
     try:
+        yield fs
+    finally:
+        fs.release()
+
+
+def load_calibration(path: str | os.PathLike) -> StereoCalibration:
+    """Read a calibration file written by :func:`save_calibration` (or the synthetic generator).
+
+    Raises
+    ------
+    BVSError
+        When the file is missing, unreadable, or lacks a required key (the message names both).
+    """
+    path = os.fspath(path)
+    with open_calibration(path) as fs:
         vals = {}
         for k in REQUIRED_KEYS:
             node = fs.getNode(k)
@@ -167,8 +185,6 @@ def load_calibration(path: str | os.PathLike) -> StereoCalibration:
                 if m is None:
                     raise BVSError(f"{path}: calibration key '{k}' is not a matrix")
                 vals[k] = np.asarray(m, dtype=np.float64)
-    finally:
-        fs.release()
     size = vals["image_size"].ravel()
     if size.size != 2:
         raise BVSError(f"{path}: calibration key 'image_size' must hold [width, height]")

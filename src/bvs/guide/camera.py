@@ -5,9 +5,9 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
+from ..calib.calibfile import open_calibration
 from ..errors import BVSError
 
 __all__ = ["Camera"]
@@ -90,15 +90,7 @@ class Camera:
             simple keys (the message names the file and the key).
         """
         path = os.fspath(path)
-        if not os.path.isfile(path):
-            raise BVSError(f"{path}: calibration file not found")
-        try:
-            fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
-        except cv2.error as e:
-            raise BVSError(f"{path}: cannot parse calibration file ({e.err})") from None
-        if not fs.isOpened():
-            raise BVSError(f"{path}: cannot open calibration file")
-        try:
+        with open_calibration(path) as fs:
             def mat(key):
                 node = fs.getNode(key)
                 return None if node.empty() or node.isNone() else node.mat()
@@ -127,5 +119,3 @@ class Camera:
                 raise BVSError(f"{path}: calibration file lacks key 'P1'/'P2' "
                                f"(or the simple key '{missing[0]}')")
             return cls(simple["fx"], simple["baseline"], simple["cx"], simple["cy"], size)
-        finally:
-            fs.release()
