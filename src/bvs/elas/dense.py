@@ -117,23 +117,22 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
             if gu < gw and gv < gh:
                 cell = gv * gw + gu
                 ncand = counts[cell]
+            # with d >= 0 and border <= u < w - border, the match target u + sign*d stays
+            # inside [border, w - border) exactly for d <= dtop; candidates are ascending
+            dtop = u - border if sign < 0 else w - border - 1 - u
             for k in range(ncand):
                 d = cand[cell, k]
+                if d > dtop:
+                    break
                 if lo <= d <= hi:  # tested below, with the prior
                     continue
-                ut = u + sign * d
-                if ut < border or ut >= w - border:
-                    continue
-                c = np.int64(sad16(src, ia, dst, (row + ut) * 16))
+                c = np.int64(sad16(src, ia, dst, (row + u + sign * d) * 16))
                 if c < best:
                     best = c
                     bd = d
             use_prior = not steep[t]
-            for d in range(lo, hi + 1):
-                ut = u + sign * d
-                if ut < border or ut >= w - border:
-                    continue
-                c = np.int64(sad16(src, ia, dst, (row + ut) * 16))
+            for d in range(lo, min(hi, dtop) + 1):
+                c = np.int64(sad16(src, ia, dst, (row + u + sign * d) * 16))
                 if use_prior:
                     c += prior[abs(d - dp)]
                 if c < best:

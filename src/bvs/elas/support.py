@@ -52,14 +52,15 @@ def _unique_match(src, dst, base, w, u, sign, dmin, dmax, threshold):
     min1 = _HUGE
     min2 = _HUGE
     best = -1
-    nvalid = 0
     ia = base + u * 64
-    for d in range(dmin, dmax + 1):
-        ut = u + sign * d
-        if ut < 2 or ut > w - 3:
-            continue
-        nvalid += 1
-        c = sad64(src, ia, dst, base + ut * 64)
+    # the disparities whose target u + sign*d lies in [2, w - 3], in ascending order
+    if sign < 0:
+        d0, d1 = max(dmin, u - (w - 3)), min(dmax, u - 2)
+    else:
+        d0, d1 = max(dmin, 2 - u), min(dmax, w - 3 - u)
+    nvalid = max(0, d1 - d0 + 1)
+    for d in range(d0, d1 + 1):
+        c = sad64(src, ia, dst, base + (u + sign * d) * 64)
         if c < min1:
             min2 = min1
             min1 = c
