@@ -23,12 +23,12 @@ from bvs.errors import BVSError
 from bvs.guide import Advice
 from bvs.guide.haptic import LAYOUTS, HapticFrame, encode_frame, render_strip
 from bvs.guide.transport import open_transport
+from bvs.modules._advice import AdviceModule
 
 
-class Haptic(bvs.Module):
+class Haptic(AdviceModule):
     """Per-actuator vibration from the obstacles, as protocol lines (UDP, serial)."""
 
-    inAdvice = bvs.Input(Advice, doc="bvs.guide.Advice (Guide.outAdvice)")
     outFrame = bvs.Output(bytes, doc="the protocol line of this frame (JSON, newline)")
     out1 = bvs.Output(np.ndarray, doc="BGR strip of the actuators (the visual simulator)")
 
@@ -51,10 +51,9 @@ class Haptic(bvs.Module):
         self.link = None
         self.seq = 0
         self.frame: HapticFrame | None = None
-        self._setup_done = False
 
     def setup(self) -> None:
-        self._setup_done = True
+        super().setup()
         address = self.address or ("127.0.0.1:5005" if self.transport == "udp" else "")
         self.link = open_transport(self.transport, address, self.baudrate)
         if self.pngDirectory:
@@ -68,12 +67,7 @@ class Haptic(bvs.Module):
     def n(self) -> int:
         return 3 if self.layout == "band" else self.actuators
 
-    def execute(self):
-        if not self._setup_done:
-            self.setup()
-        advice = self.inAdvice.receive()
-        if advice is None:
-            return bvs.Status.NOINPUT
+    def advise(self, advice: Advice):
         self.frame = HapticFrame.from_advice(advice, self.seq, self.seq / self.frameRate,
                                              self.layout, self.n, self.alertDistance)
         self.seq += 1

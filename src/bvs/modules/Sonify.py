@@ -19,12 +19,12 @@ import bvs
 from bvs.guide import Advice
 from bvs.guide import audio as guide_audio
 from bvs.guide.sonify import DISTANCE_CUES, SPATIAL, SonifyMapping, SonifyPhase, render
+from bvs.modules._advice import AdviceModule
 
 
-class Sonify(bvs.Module):
+class Sonify(AdviceModule):
     """Stereo sonification of the free path (pan = heading, pulses/pitch = distance)."""
 
-    inAdvice = bvs.Input(Advice, doc="bvs.guide.Advice (Guide.outAdvice)")
     outAudio = bvs.Output(np.ndarray, doc="this frame's sound, float32 (n, 2) in [-1, 1]")
 
     distanceCue = bvs.Option(str, "pulse", "free distance as pulse rate or pitch",
@@ -55,7 +55,6 @@ class Sonify(bvs.Module):
         self.frames = 0
         self.writer: guide_audio.WavWriter | None = None
         self.stream = None
-        self._setup_done = False
 
     @property
     def mapping(self) -> SonifyMapping:
@@ -65,25 +64,16 @@ class Sonify(bvs.Module):
                              stop_volume=self.stopVolume, spatial=self.spatial)
 
     def setup(self) -> None:
-        self._setup_done = True
+        super().setup()
         if self.wavFile:
             self.writer = guide_audio.WavWriter(self.wavFile, self.sampleRate, 2)
-        if self.play:
-            ok, why = guide_audio.live_output_available()
-            if ok:
-                import sounddevice as sd  # noqa: PLC0415 - optional
+        if self.play and self.live_audio():
+            import sounddevice as sd  # noqa: PLC0415 - optional
 
-                self.stream = sd.OutputStream(self.sampleRate, channels=2, dtype="float32")
-                self.stream.start()
-            else:
-                self.log.warning("module %s: %s", self.id, why)
+            self.stream = sd.OutputStream(self.sampleRate, channels=2, dtype="float32")
+            self.stream.start()
 
-    def execute(self):
-        if not self._setup_done:
-            self.setup()
-        advice = self.inAdvice.receive()
-        if advice is None:
-            return bvs.Status.NOINPUT
+    def advise(self, advice: Advice):
         self.frames += 1
         end = int(round(self.frames * self.sampleRate / self.frameRate))
         audio, self.phase = render(advice, end - self.samples, self.sampleRate, self.mapping,

@@ -27,14 +27,14 @@ from bvs.errors import BVSError
 from bvs.guide import Advice, speech
 from bvs.guide import audio as guide_audio
 from bvs.guide.speech_policy import SpeechPolicy, SpeechState, next_message
+from bvs.modules._advice import AdviceModule
 
 SPEECH_RATE = 22050     # espeak-ng's output rate; the session WAV uses it
 
 
-class Speech(bvs.Module):
+class Speech(AdviceModule):
     """Spoken guidance messages (espeak-ng, offline)."""
 
-    inAdvice = bvs.Input(Advice, doc="bvs.guide.Advice (Guide.outAdvice)")
     outMessage = bvs.Output(str, doc="the message spoken this round (only when one is)")
 
     language = bvs.Option(str, "en", "espeak-ng language/voice (en, en-gb, de, ...); the "
@@ -67,10 +67,9 @@ class Speech(bvs.Module):
         self.available = False
         self.live = False
         self._clips: dict[str, np.ndarray] = {}
-        self._setup_done = False
 
     def setup(self) -> None:
-        self._setup_done = True
+        super().setup()
         reason = speech.speech_unavailable()
         if reason is None:
             reason = speech.unknown_voice(self.espeak_voice)
@@ -80,9 +79,7 @@ class Speech(bvs.Module):
                 raise BVSError(f"module {self.id!r} (Speech): {reason}")
             self.log.warning("module %s: %s", self.id, reason)
         if self.play:
-            self.live, why = guide_audio.live_output_available()
-            if not self.live:
-                self.log.warning("module %s: %s", self.id, why)
+            self.live = self.live_audio()
 
     @property
     def espeak_voice(self) -> str:
@@ -102,12 +99,7 @@ class Speech(bvs.Module):
             self._clips[message] = guide_audio.resample(audio, sr, SPEECH_RATE)
         return self._clips[message]
 
-    def execute(self):
-        if not self._setup_done:
-            self.setup()
-        advice = self.inAdvice.receive()
-        if advice is None:
-            return bvs.Status.NOINPUT
+    def advise(self, advice: Advice):
         now = self.frame / self.frameRate
         self.frame += 1
         message, self.state = next_message(advice, now, self.state, self.policy)
