@@ -56,9 +56,11 @@ def main(argv: list[str] | None = None) -> int:
                 page = b.new_page(viewport={"width": 1400, "height": 1000})
                 page.goto(srv.url)
                 page.wait_for_selector("#app[data-state=ready]")
-                for key in ("cap.out1", "calib.out2", "elas.outL", "ground.out1"):
+                for key in ("cap.out1", "elas.outL", "ground.outMask", "ground.out1"):
                     page.click(f'.port.out[data-key="{key}"]')
-                page.wait_for_selector('.viewport[data-key="ground.out1"][data-shown]')
+                system.step(1)   # the mask is built once its viewport's tap reads it
+                page.wait_for_selector('.viewport[data-key="ground.outMask"][data-shown]')
+                page.select_option('.viewport[data-key="ground.outMask"] select', "cap.out1")
                 page.click('g.node[data-module="ground"] rect.box')
                 page.fill("#step-n", "3")
                 page.click("#b-step")                      # a command and its reply
