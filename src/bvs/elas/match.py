@@ -117,8 +117,53 @@ def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = Non
         return _match(left, right, p, _Timer(timings))
 
 
+def _both(fn, a, b, concurrent):
+    """``(fn(a), fn(b))``; with ``concurrent`` the second runs in a helper thread meanwhile.
+
+    For the serial stages (triangulation, rasterisation, speckle removal: kernels and
+    OpenCV calls that release the GIL), so that a second core shortens them too.
+    """
+    if not concurrent:
+        return fn(a), fn(b)
+    box = {}
+
+    def run():
+        try:
+            box["out"] = fn(b)
+        except BaseException as e:  # noqa: BLE001 - re-raised in the calling thread
+            box["err"] = e
+
+    helper = threading.Thread(target=run, name="elas-side", daemon=True)
+    helper.start()
+    try:
+        first = fn(a)
+    finally:
+        helper.join()
+    if "err" in box:
+        raise box["err"]
+    return first, box["out"]
+
+
+def _side(pts, w, h, p, right_side, tri_buf):
+    """Triangles, planes, grid vector and triangle map of one image (None: no triangles)."""
+    st = {}
+    t = _Timer(st)
+    with t("triangulation"):
+        tris = triangulation.triangulate(pts, right_side)
+    if len(tris) == 0:
+        return None, st
+    with t("planes"):
+        abc = triangulation.planes(pts, tris, right_side)
+    with t("grid vector"):
+        gvec = grid.grid_vector(pts, w, h, p, right_side)
+    with t("rasterisation"):
+        tri_map = dense.rasterize(triangulation.uv(pts, right_side), tris, w, h, tri_buf)
+    return (abc, gvec, tri_map), st
+
+
 def _match(left, right, p, t):
     h, w = left.shape
+    concurrent = numba.get_num_threads() > 1
     with t("descriptor"):
         desc_l, tex_l = descriptor_and_texture(
             left, (buffer("desc_l", (h, w, 16), np.uint8), buffer("tex_l", (h, w), np.int32)))
@@ -135,19 +180,17 @@ def _match(left, right, p, t):
     empty = np.full((h // sub, w // sub), -10.0, np.float32)
     if len(pts) < 3:
         return empty, empty.copy()
+    bufs = [buffer(f"tri_map_{k}", (h, w), np.int32) for k in (0, 1)]
+    sides = _both(lambda k: _side(pts, w, h, p, bool(k), bufs[k]), 0, 1, concurrent)
+    if t.store is not None:
+        for _, st in sides:
+            for k, v in st.items():
+                t.store[k] = t.store.get(k, 0.0) + v
+    if sides[0][0] is None or sides[1][0] is None:
+        return empty, empty.copy()
     maps = []
-    for right_side in (False, True):
-        with t("triangulation"):
-            tris = triangulation.triangulate(pts, right_side)
-        if len(tris) == 0:
-            return empty, empty.copy()
-        with t("planes"):
-            abc = triangulation.planes(pts, tris, right_side)
-        with t("grid vector"):
-            gvec = grid.grid_vector(pts, w, h, p, right_side)
+    for right_side, ((abc, gvec, tri_map), _) in zip((False, True), sides, strict=True):
         with t("dense matching"):
-            tri_map = dense.rasterize(triangulation.uv(pts, right_side), tris, w, h,
-                                      buffer("tri_map", (h, w), np.int32))
             raw = buffer(f"raw_{int(right_side)}", (h // sub, w // sub), np.float32)
             if right_side:
                 maps.append(dense.dense_match(desc_r, desc_l, tex_r, tri_map, abc, gvec, p,
@@ -158,13 +201,20 @@ def _match(left, right, p, t):
     d1, d2 = maps
     with t("left/right check"):
         d1, d2 = postprocess.left_right_check(d1, d2, p.lr_threshold, p.subsampling)
+    both = not p.postprocess_only_left
+    with t("speckle removal"):
+        if both:
+            scratch = [postprocess.speckle_scratch(d1.shape, k) for k in (0, 1)]
+            d1, d2 = _both(lambda k: postprocess.remove_speckles(
+                (d1, d2)[k], p.speckle_sim_threshold, p.speckle_size, scratch[k]),
+                0, 1, concurrent)
+        else:
+            d1 = postprocess.remove_speckles(d1, p.speckle_sim_threshold, p.speckle_size)
     out = []
     for i, d in enumerate((d1, d2)):
-        if i == 1 and p.postprocess_only_left:
+        if i == 1 and not both:
             out.append(d)
             continue
-        with t("speckle removal"):
-            d = postprocess.remove_speckles(d, p.speckle_sim_threshold, p.speckle_size)
         with t("gap interpolation"):
             d = postprocess.interpolate_gaps(d, p.ipol_gap_width, p.add_corners)
         if p.filter_adaptive_mean:

@@ -99,11 +99,22 @@ def _speckles(d, sim, size, seen, stack, members):
     return out
 
 
-def remove_speckles(d: np.ndarray, sim_threshold: float, size: int) -> np.ndarray:
+def speckle_scratch(shape: tuple[int, int], key: int = 0) -> tuple[np.ndarray, ...]:
+    """This thread's scratch arrays for :func:`remove_speckles` of a map of ``shape``
+    (``key`` tells apart maps processed at the same time, e.g. in a helper thread)."""
+    n = shape[0] * shape[1]
+    return (buffer(f"speckle_seen_{key}", shape, np.bool_),
+            buffer(f"speckle_stack_{key}", (n,), np.int32),
+            buffer(f"speckle_members_{key}", (n,), np.int32))
+
+
+def remove_speckles(d: np.ndarray, sim_threshold: float, size: int,
+                    scratch: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
     """Stage 11: invalidate 4-connected segments smaller than ``size`` pixels.
 
     Neighbours belong to one segment when their disparities differ by at most
-    ``sim_threshold``.
+    ``sim_threshold``. ``scratch`` (from :func:`speckle_scratch`) is kept between calls:
+    fresh pages cost more than the flood fill itself.
 
     Examples
     --------
@@ -112,11 +123,8 @@ def remove_speckles(d: np.ndarray, sim_threshold: float, size: int) -> np.ndarra
     [3.0, 3.0, -10.0, 3.0, 3.0]
     """
     d = np.ascontiguousarray(d, np.float32)
-    n = d.size
-    # scratch kept between calls (fresh pages cost more than the flood fill itself)
-    return _speckles(d, float(sim_threshold), int(size), buffer("speckle_seen", d.shape, np.bool_),
-                     buffer("speckle_stack", (n,), np.int32),
-                     buffer("speckle_members", (n,), np.int32))
+    seen, stack, members = scratch if scratch is not None else speckle_scratch(d.shape)
+    return _speckles(d, float(sim_threshold), int(size), seen, stack, members)
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
