@@ -42,6 +42,7 @@ from starlette.routing import Route
 
 from ..errors import BVSError
 from ..web import WebServer, json_body
+from ..web.pages import file_response, http_error, static_file
 from . import dataset as ds
 from . import store
 from .mask import LabelError, connected_to_bottom, normalize_polygons, rasterize_polygons
@@ -50,8 +51,6 @@ log = logging.getLogger("bvs.label")
 
 STATIC = Path(__file__).resolve().parent / "static"
 MAX_BODY = 8 * 1024 * 1024
-_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
-          ".css": "text/css; charset=utf-8", ".png": "image/png", ".svg": "image/svg+xml"}
 
 
 class _HTTPError(Exception):
@@ -170,13 +169,10 @@ class LabelApp:
             return endpoint
 
         def index(request: Request) -> Response:
-            return _file(STATIC / "index.html")
+            return file_response(STATIC / "index.html")
 
         def static(request: Request) -> Response:
-            name = request.path_params["name"]
-            if not name or "/" in name or "\\" in name or name.startswith("."):
-                raise _HTTPError(404, f"no static file {name!r}")
-            return _file(STATIC / name)
+            return static_file(STATIC, request.path_params["name"])
 
         def frames(request: Request) -> Response:
             return JSONResponse(self.progress())
@@ -186,25 +182,16 @@ class LabelApp:
             return JSONResponse(info, headers={"ETag": f'"{ver}"'})
 
         def image(request: Request) -> Response:
-            return _file(ds.image_path(self.root, self.frame(request)), cache=True)
+            return file_response(ds.image_path(self.root, self.frame(request)), cache=True)
 
         def mask(request: Request) -> Response:
             f = self.frame(request)
             if not ds.mask_path(self.root, f).is_file():
                 raise _HTTPError(404, f"{f.video} {f.name}: no mask yet")
-            return _file(ds.mask_path(self.root, f))
+            return file_response(ds.mask_path(self.root, f))
 
         def save(request: Request) -> Response:
             return JSONResponse(self.save(self.frame(request), json_body(request)))
-
-        async def http_error(request: Request, exc: Exception) -> Response:
-            assert isinstance(exc, HTTPException)
-            msg = exc.detail
-            if exc.status_code == 404:
-                msg = f"no such page {request.url.path}"
-            elif exc.status_code == 405:
-                msg = f"cannot {request.method} {request.url.path}"
-            return JSONResponse({"error": msg}, exc.status_code, headers=exc.headers)
 
         routes = [Route("/", guard(index)), Route("/index.html", guard(index)),
                   Route("/static/{name:path}", guard(static)),
@@ -212,16 +199,6 @@ class LabelApp:
                   Route("/api/image", guard(image)), Route("/api/mask", guard(mask)),
                   Route("/api/save", guard(save), methods=["POST"])]
         return Starlette(routes=routes, exception_handlers={HTTPException: http_error})
-
-
-def _file(path: Path, cache: bool = False) -> Response:
-    try:
-        data = path.read_bytes()
-    except OSError:
-        raise _HTTPError(404, f"cannot read {path.name}") from None
-    headers = {"Cache-Control": "private, max-age=3600" if cache else "no-store"}
-    return Response(data, media_type=_TYPES.get(path.suffix, "application/octet-stream"),
-                    headers=headers)
 
 
 class LabelServer:
