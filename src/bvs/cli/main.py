@@ -13,8 +13,8 @@ import sys
 from ..errors import BVSError
 
 # Subcommand modules, in the order of ``bvs --help``.
-COMMANDS = ("run", "config", "modules", "new_module", "stereo", "eval", "dataset", "sim",
-            "label", "bag")
+COMMANDS = ("run", "config", "modules", "new_module", "stereo", "eval", "sweep", "dataset",
+            "sim", "label", "bag")
 
 
 def build_parser() -> argparse.ArgumentParser:

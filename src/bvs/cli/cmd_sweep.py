@@ -1,0 +1,64 @@
+"""``bvs sweep DATASET``: a detector at every combination of parameter grids, on Dask."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from .common import positive_int
+from .jsonout import emit, stdout_to_stderr
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "sweep", help="evaluate a ground detector over parameter grids (Dask)",
+        description="Evaluates --detector at every combination of the --grid axes on every "
+        "labelled frame of DATASET, on a local Dask cluster (--workers) or an existing one "
+        "(--scheduler), and writes sweep.md/csv/json ranked by --metric and "
+        "plots/sweep_PARAM.png to OUTDIR. Reruns and interrupted sweeps reuse the per-frame "
+        "cache (OUTDIR/cache, on a path every worker shares).")
+    p.add_argument("dataset", metavar="DATASET", help="dataset folder in the thesis layout")
+    from ..eval.metrics import METRIC_KEYS
+    from ..eval.sources import sources
+
+    p.add_argument("--detector", default="thesis", metavar="NAME",
+                   help="a detector of bvs.ground.registry (default thesis)")
+    p.add_argument("--grid", dest="grids", action="append", default=[], required=True,
+                   metavar="SECTION.NAME=V1,V2,...",
+                   help="one axis (repeatable): ground.NAME.PARAM, ground.PARAM (thesis) or "
+                   "the matcher's elas.NAME etc., e.g. ground.thesis.block_size=16,32,64")
+    p.add_argument("--set", dest="assignments", action="append", default=[],
+                   metavar="SECTION.NAME=VALUE", help="a fixed setting (as bvs eval --set)")
+    p.add_argument("--stereo", choices=sources(), default="elas", metavar="SOURCE",
+                   help="disparity source, as bvs eval (default elas)")
+    p.add_argument("--metric", choices=METRIC_KEYS, default="acc_fixed",
+                   help="ranking figure (default acc_fixed)")
+    p.add_argument("--workers", type=positive_int, default=max(1, min(4, os.cpu_count() or 1)),
+                   help="processes of the local Dask cluster (default: min(4, CPUs))")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="an existing Dask scheduler instead of a local cluster")
+    p.add_argument("--video", dest="videos", action="append", default=None,
+                   help="only this video (repeatable)")
+    p.add_argument("--no-cache", action="store_true", help="recompute every frame")
+    p.add_argument("--no-plots", action="store_true", help="skip the plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", required=True, metavar="OUTDIR", help="output folder")
+    p.add_argument("--json", action="store_true", help="print sweep.json on stdout")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..eval.aggregate import json_safe
+    from ..eval.sweep import sweep, sweep_md
+
+    with stdout_to_stderr(args.json):
+        res = sweep(args.dataset, args.out, detector=args.detector, grids=args.grids,
+                    assignments=args.assignments, stereo=args.stereo, metric=args.metric,
+                    videos=args.videos, workers=args.workers, scheduler=args.scheduler,
+                    cache=not args.no_cache, progress=not args.quiet,
+                    plots=not args.no_plots)
+    if args.json:
+        emit(json_safe(res))
+    else:
+        print(sweep_md(res), end="")
+    return 0 if not res["failures"] else 1
