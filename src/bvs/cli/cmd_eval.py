@@ -40,7 +40,11 @@ def register(subparsers) -> None:
                    "on the same frames and disparities into OUTDIR/NAME plus a comparison "
                    "(see docs/ground.md); their parameters: --set ground.NAME.PARAM=VALUE")
     p.add_argument("--workers", type=positive_int, default=max(1, min(4, os.cpu_count() or 1)),
-                   help="parallel processes (default: min(4, CPUs))")
+                   help="processes of the local Dask cluster, 1: in this process "
+                   "(default: min(4, CPUs))")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on this existing Dask scheduler instead of a local cluster "
+                   "(DATASET and OUTDIR on a path every worker shares)")
     p.add_argument("--video", dest="videos", action="append", default=None,
                    help="only this video (repeatable)")
     p.add_argument("--no-cache", action="store_true", help="recompute every frame")
@@ -61,6 +65,8 @@ def _run(args: argparse.Namespace) -> int:
     from ..eval import evaluate, parse_settings
 
     kwargs = parse_settings(args.assignments, args.stereo)
+    if args.scheduler:
+        kwargs["scheduler"] = args.scheduler
     names = [n.strip() for n in args.detector.split(",") if n.strip()] or ["thesis"]
     if args.guidance and len(names) > 1:
         from ..errors import BVSError

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import logging
-import multiprocessing
 import os
 from pathlib import Path
 from typing import Any
@@ -116,7 +115,8 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
              plots: bool = True, return_frames: bool = False, detector: str = "thesis",
              detector_params: dict[str, Any] | None = None,
              disparity_dir: str | os.PathLike | None = None,
-             guidance: bool = False) -> dict[str, Any]:
+             guidance: bool = False, scheduler: str | None = None,
+             client: Any = None) -> dict[str, Any]:
     """Evaluate the ground detection on every labelled frame of a dataset (thesis 4.3).
 
     Parameters
@@ -143,7 +143,12 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     videos : list of str, optional
         Only these videos (default: all of the dataset).
     workers : int
-        Processes; 1 runs in this process.
+        Processes of a local Dask cluster; 1 runs in this process
+        (:mod:`bvs.eval.engine`).
+    scheduler, client : optional
+        Run on an existing Dask cluster instead (``tcp://HOST:PORT`` or a
+        ``distributed.Client``); the dataset and ``out`` must then be on a path every
+        worker sees under the same name.
     progress : bool
         Show a tqdm progress bar.
     cache : bool
@@ -204,11 +209,12 @@ def evaluate(dataset: str | os.PathLike, out: str | os.PathLike | None = None, *
     if guidance and disparity_dir is None and out_dir is not None:
         disparity_dir = out_dir / "cache" / "disparity"   # matched once for both parts
     disparity_dir = Path(disparity_dir, settings.stereo) if disparity_dir and cache else None
-    jobs = [(str(root), v, f, settings, str(cache_dir) if cache_dir else None,
-             str(disparity_dir) if disparity_dir else None) for v, f in tasks]
+    jobs = [(str(root.resolve()), v, f, settings,   # absolute: workers may run elsewhere
+             str(cache_dir.resolve()) if cache_dir else None,
+             str(disparity_dir.resolve()) if disparity_dir else None) for v, f in tasks]
     _announce_compile(stereo)
     _check_search_range(ds, tasks[0], stereo, settings.stereo_params)
-    results = _run(jobs, workers, progress)
+    results = _run(jobs, workers, progress, scheduler, client)
     order = {t: i for i, t in enumerate(tasks)}
     results.sort(key=lambda r: order[(r.video, r.frame)])
     hits = sum(r.cached for r in results)
@@ -275,24 +281,14 @@ def _detector_config(settings: Settings) -> dict[str, Any]:
             "detector_params": detector_params(settings.detector, settings)}
 
 
-def _run(jobs: list[tuple], workers: int, progress: bool) -> list[FrameResult]:
-    from tqdm import tqdm
+def _run(jobs: list[tuple], workers: int, progress: bool, scheduler: str | None = None,
+         client: Any = None) -> list[FrameResult]:
+    from .engine import run_tasks
 
-    bar = tqdm(total=len(jobs), unit="frame", desc="bvs eval", disable=not progress)
-    results: list[FrameResult] = []
-    try:
-        if workers <= 1 or len(jobs) == 1:
-            for job in jobs:
-                results.append(_worker(job))
-                bar.update()
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with ctx.Pool(min(workers, len(jobs))) as pool:
-                for r in pool.imap_unordered(_worker, jobs, chunksize=1):
-                    results.append(r)
-                    bar.update()
-    finally:
-        bar.close()
+    results, _ = run_tasks(_worker, [(j,) for j in jobs],
+                           labels=[{"video": j[1], "frame": j[2]} for j in jobs],
+                           workers=workers, scheduler=scheduler, client=client,
+                           progress=progress, desc="bvs eval", unit="frame")
     return results
 
 
