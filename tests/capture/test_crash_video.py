@@ -7,7 +7,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import textwrap
 import time
 from pathlib import Path
@@ -18,6 +17,7 @@ import pytest
 
 from bvs.capture import VideoSink, VideoSource, read_all
 from bvs.capture.sinks import segment_path, segment_playlist
+from tests.support.cli import popen_bvs
 
 FPS = 15          # the recording's rounds (minRoundTime), so 2 s hold at most 30 frames
 BITS = 12         # frame numbers painted as 12 black/white blocks, which JPEG keeps
@@ -62,10 +62,7 @@ def read_numbers(path: str | Path) -> list[int]:
 
 
 def _bvs(*args: str, **kw) -> subprocess.Popen:
-    script = Path(sys.executable).parent / "bvs"
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
-    return subprocess.Popen([*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            **kw)
+    return popen_bvs(*args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **kw)
 
 
 @pytest.mark.parametrize("fourcc", ["FFV1", "MJPG"])

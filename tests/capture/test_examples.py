@@ -14,6 +14,7 @@ from bvs.calib import PatternSpec, load_calibration, save_shot
 from bvs.calib.synthetic import demo_rig, render_stereo_shots, render_view
 from bvs.capture import VideoSink, VideoSource, read_all
 from bvs.cli.main import main
+from tests.support.cli import popen_bvs
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 W, H = 640, 480
@@ -139,7 +140,6 @@ def test_sigterm_leaves_a_playable_recording(tmp_path):
     """An endless system (looping video -> recorder) stopped by SIGTERM finalises the file."""
     import signal
     import subprocess
-    import sys
     import time
 
     rng = np.random.default_rng(3)
@@ -154,10 +154,8 @@ def test_sigterm_leaves_a_playable_recording(tmp_path):
         "minRoundTime = 0.01\nlogStatistics = off\n"
         "[video]\nvideoFiles = src.avi\nloop = on\n"
         "[recorder]\nmode = record\nvideoFiles = out.avi\n")
-    script = Path(sys.executable).parent / "bvs"
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
-    proc = subprocess.Popen([*cmd, "run", "loop.conf", "--no-shell"], cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = popen_bvs("run", "loop.conf", "--no-shell", cwd=tmp_path,
+                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 30
         while not (tmp_path / "out.avi").exists() and time.monotonic() < deadline:

@@ -19,6 +19,7 @@ from bvs.capture import (
 )
 from bvs.errors import BVSError
 from bvs.modules.CaptureCV import CaptureCV
+from tests.support.cli import run_bvs
 
 
 def frames(n=6, h=48, w=64, seed=0):
@@ -339,20 +340,13 @@ def test_writer_failing_mid_run_raises(tmp_path):
 
 
 def test_bvs_run_with_a_bad_fourcc_exits_non_zero_with_one_line(tmp_path):
-    import subprocess
-    import sys
-    from pathlib import Path
-
     cv2.imwrite(str(tmp_path / "f_00000.png"), np.zeros((8, 8, 3), np.uint8))
     (tmp_path / "r.conf").write_text(
         "[bvs]\nmodules = cap(CaptureCV.images)\nmodules += rec(CaptureCV.recorder).in1(cap.out1)\n"
         "logStatistics = off\n"
         "[images]\nmode = image\nimageFiles = f_{FRAME}.png\n"
         "[recorder]\nmode = record\nvideoFiles = out.avi\nrecordFOURCC = XXXX\n")
-    script = Path(sys.executable).parent / "bvs"
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
-    p = subprocess.run([*cmd, "run", "r.conf", "--no-shell"], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=120)
+    p = run_bvs("run", "r.conf", "--no-shell", cwd=tmp_path, timeout=120)
     assert p.returncode != 0, p.stderr
     assert "Traceback" not in p.stdout + p.stderr
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]

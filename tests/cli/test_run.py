@@ -12,20 +12,11 @@ from pathlib import Path
 import pytest
 
 from bvs.cli.main import main
+from tests.support.cli import bvs_command, run_bvs
 from tests.support.framework import write_conf
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "counter.conf"
-
-
-def bvs_command() -> list[str]:
-    script = Path(sys.executable).parent / "bvs"
-    return [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
-
-
-def bvs_run(*args, input=None, timeout=60, cwd=None):
-    return subprocess.run([*bvs_command(), *map(str, args)], input=input, capture_output=True,
-                          text=True, timeout=timeout, cwd=cwd)
 
 
 WORKER = '''
@@ -52,8 +43,25 @@ WORKER = '''
 '''
 
 
+def _worker_mods(tmp_path: Path) -> Path:
+    """``tmp_path/mods`` holding the Worker library."""
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
+    return mods
+
+
+def _worker_conf(tmp_path: Path, conf_name: str, out_name: str) -> tuple[Path, Path]:
+    """A config running one Worker ``w`` that writes to ``out_name``: (config, that file)."""
+    _worker_mods(tmp_path)
+    out_file = tmp_path / out_name
+    conf = tmp_path / conf_name
+    conf.write_text(f"[bvs]\nmodulePath = mods\nmodules = w(Worker)\n[w]\npath = {out_file}\n")
+    return conf, out_file
+
+
 def test_example_demo_runs_headless_to_shutdown():
-    res = bvs_run("run", EXAMPLE, "--no-shell")
+    res = run_bvs("run", EXAMPLE, "--no-shell")
     assert res.returncode == 0, res.stderr
     assert res.stdout.splitlines() == [f"value: {2 * i}" for i in range(1, 11)]
     assert "stopped by SHUTDOWN" in res.stderr and "Traceback" not in res.stderr
@@ -76,19 +84,17 @@ def test_run_overrides_and_original_spellings(capsys):
 def test_run_user_errors_exit_2_without_traceback(tmp_path):
     bad = tmp_path / "bad.conf"
     bad.write_text("[bvs]\nmodules = a(NoSuchLibrary)\n")
-    res = bvs_run("run", bad, "--no-shell")
+    res = run_bvs("run", bad, "--no-shell")
     assert res.returncode == 2
     assert "NoSuchLibrary" in res.stderr and "not found" in res.stderr
     assert "Traceback" not in res.stderr
-    res = bvs_run("run", tmp_path / "missing.conf", "--no-shell")
+    res = run_bvs("run", tmp_path / "missing.conf", "--no-shell")
     assert res.returncode == 2 and "cannot read config file" in res.stderr
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signal_stops_cleanly_with_teardown(tmp_path, sig):
-    mods = tmp_path / "mods"
-    mods.mkdir()
-    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
+    _worker_mods(tmp_path)
     out_file = tmp_path / "worker.txt"
     conf = tmp_path / "w.conf"
     conf.write_text(f"[bvs]\nmodulePath = mods\nminRoundTime = 5\nmodules = w(Worker)\n"
@@ -114,7 +120,7 @@ def test_signal_stops_cleanly_with_teardown(tmp_path, sig):
 
 
 def test_commands_piped_on_stdin():
-    res = bvs_run("run", EXAMPLE, input="step\nstep 2\n\nset double.factor=100\nstep\nstats\n"
+    res = run_bvs("run", EXAMPLE, input="step\nstep 2\n\nset double.factor=100\nstep\nstats\n"
                                          "modules\nbogus command\nquit\nstep\n")
     assert res.returncode == 0, res.stderr
     out = res.stdout
@@ -131,13 +137,8 @@ def test_commands_piped_on_stdin():
 
 
 def test_eof_quits_and_tears_down(tmp_path):
-    mods = tmp_path / "mods"
-    mods.mkdir()
-    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
-    out_file = tmp_path / "eof.txt"
-    conf = tmp_path / "e.conf"
-    conf.write_text(f"[bvs]\nmodulePath = mods\nmodules = w(Worker)\n[w]\npath = {out_file}\n")
-    res = bvs_run("run", conf, input="step 2\n")
+    conf, out_file = _worker_conf(tmp_path, "e.conf", "eof.txt")
+    res = run_bvs("run", conf, input="step 2\n")
     assert res.returncode == 0, res.stderr
     assert out_file.read_text().splitlines() == ["round 0", "round 1", "closed"]
 
@@ -171,14 +172,14 @@ def test_modules_listing_and_describe(tmp_path, capsys):
 
 def test_new_module_skeleton_loads_and_its_test_passes(tmp_path):
     target = tmp_path / "coll"
-    res = bvs_run("new-module", "EdgeFinder", "--dir", target)
+    res = run_bvs("new-module", "EdgeFinder", "--dir", target)
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in target.iterdir()) == [
         "EdgeFinder.conf", "EdgeFinder.py", "test_EdgeFinder.py"]
-    res = bvs_run("run", target / "EdgeFinder.conf", "--no-shell", "--rounds", "4")
+    res = run_bvs("run", target / "EdgeFinder.conf", "--no-shell", "--rounds", "4")
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["0.0", "2.0", "4.0", "6.0"]
-    res = bvs_run("modules", "--conf", target / "EdgeFinder.conf", "--describe", "EdgeFinder")
+    res = run_bvs("modules", "--conf", target / "EdgeFinder.conf", "--describe", "EdgeFinder")
     assert res.returncode == 0 and "gain" in res.stdout
     test = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                            "--rootdir", str(target), str(target / "test_EdgeFinder.py")],
@@ -224,12 +225,7 @@ def test_describe_shows_connectors_made_in_init(tmp_path, capsys):
 
 
 def test_sigterm_with_piped_commands_tears_down(tmp_path):
-    mods = tmp_path / "mods"
-    mods.mkdir()
-    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
-    out_file = tmp_path / "piped.txt"
-    conf = tmp_path / "p.conf"
-    conf.write_text(f"[bvs]\nmodulePath = mods\nmodules = w(Worker)\n[w]\npath = {out_file}\n")
+    conf, out_file = _worker_conf(tmp_path, "p.conf", "piped.txt")
     proc = subprocess.Popen([*bvs_command(), "run", str(conf)], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -335,13 +331,13 @@ def test_module_faults_exit_1(tmp_path, capsys, options, rounds, logged, summary
 
 def test_setup_failure_is_one_line_and_exits_1(tmp_path):
     conf = _faulty_conf(tmp_path, "modules = cam(Faulty)\n[cam]\nwhat = setup\n")
-    res = bvs_run("run", conf, "--no-shell")
+    res = run_bvs("run", conf, "--no-shell")
     assert res.returncode == 1, res.stderr
     assert "Traceback" not in res.stderr
     assert ("bvs run: error: module 'cam' (Faulty): setup failed: RuntimeError: cannot open "
             "the camera") in res.stderr.splitlines()
     assert _summary(res.stderr) == "bvs: 0 rounds run, not started after 1 setup failure (cam)"
-    res = bvs_run("run", conf, "--no-shell", "--debug")
+    res = run_bvs("run", conf, "--no-shell", "--debug")
     assert res.returncode == 1 and "Traceback" in res.stderr and "cannot open" in res.stderr
 
 
@@ -356,9 +352,7 @@ def test_help_documents_the_exit_codes(capsys):
 
 
 def test_second_sigterm_abandons_a_module_stuck_in_execute(tmp_path):
-    mods = tmp_path / "mods"
-    mods.mkdir()
-    (mods / "Worker.py").write_text(textwrap.dedent(WORKER))
+    mods = _worker_mods(tmp_path)
     (mods / "Stuck.py").write_text(
         "import time\nimport bvs\n\nclass Stuck(bvs.Module):\n"
         "    def execute(self):\n"

@@ -13,6 +13,7 @@ from bvs.connector import OutputPort
 from bvs.errors import BVSError, ModuleConfigError
 from bvs.modules.CalibrationCV import CalibrationCV
 from bvs.testing import listen
+from tests.support.cli import run_bvs
 
 W, H = 640, 480
 SPEC = PatternSpec("chessboard", (9, 6), 0.03)
@@ -247,17 +248,10 @@ def test_unwritable_calibration_folder_fails_in_setup(tmp_path):
 
 
 def test_bvs_run_without_shots_is_one_line_and_non_zero(tmp_path):
-    import subprocess
-    import sys
-    from pathlib import Path
-
     (tmp_path / "c.conf").write_text(
         "[bvs]\nmodules = calib(CalibrationCV.calibration)\nlogStatistics = off\n"
         "[calibration]\nuseSavedImages = on\nshotDirectory = noshots\n")
-    script = Path(sys.executable).parent / "bvs"
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "bvs.cli.main"]
-    p = subprocess.run([*cmd, "run", "c.conf", "--no-shell"], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=120)
+    p = run_bvs("run", "c.conf", "--no-shell", cwd=tmp_path, timeout=120)
     assert p.returncode != 0
     assert "Traceback" not in p.stderr + p.stdout
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]

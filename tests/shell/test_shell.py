@@ -6,15 +6,14 @@ from __future__ import annotations
 import os
 import re
 import signal
-import sys
 import textwrap
 import threading
 import time
-from pathlib import Path
 
 import pytest
 
 from bvs.shell import Shell
+from tests.support.cli import bvs_command
 from tests.support.framework import system
 
 SCALER = '''
@@ -148,8 +147,7 @@ def test_completion_of_commands_and_ids(shell):
 def spawn_shell(pexpect, conf, home, cwd="home", dimensions=(50, 200)):
     """``bvs run CONF`` in a pseudo-terminal (HOME and, by default, the working directory
     ``home``), as a user would start it."""
-    script = Path(sys.executable).parent / "bvs"
-    cmd, args = (str(script), []) if script.exists() else (sys.executable, ["-m", "bvs.cli.main"])
+    cmd, *args = bvs_command()
     env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(home))
     kw = {"dimensions": dimensions} if dimensions else {}
     return pexpect.spawn(cmd, [*args, "run", str(conf)], env=env, encoding="utf-8", timeout=20,
