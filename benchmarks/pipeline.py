@@ -16,7 +16,7 @@ Per-module figures are the framework's statistics (``info.modules[id].total_ms /
 rounds``) over the measured rounds. The sample loops (``video.loop``), so the number
 of rounds does not depend on the number of frames.
 
-Run: .venv/bin/python benchmarks/pipeline.py [--rounds 24] [--elas-threads N]
+Run: .venv/bin/python benchmarks/pipeline.py [--repeats 2] [--elas-threads N]
 (the sample is generated under data/pipeline by ``bvs sim`` when missing).
 """
 
@@ -48,7 +48,10 @@ def _args(argv=None) -> argparse.Namespace:
     ap.add_argument("--frames", type=int, default=40, help="frames to generate when missing")
     ap.add_argument("--rounds", type=int, default=16, help="measured rounds per variant")
     ap.add_argument("--warmup", type=int, default=4, help="rounds before measuring")
-    ap.add_argument("--elas-threads", type=int, default=0,
+    ap.add_argument("--elas-threads", type=int, default=-1,
+                    help="ELAS's threads option (elas.threads) in every variant and alone "
+                         "(0: automatic; default: the configs' own setting)")
+    ap.add_argument("--numba-threads", type=int, default=0,
                     help="NUMBA_NUM_THREADS for the whole process (0: numba's default)")
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats (medians)")
     ap.add_argument("--alone", type=int, default=6, help="pairs ELAS matches alone")
@@ -169,11 +172,12 @@ def rectified_pairs(data: Path, n: int) -> list:
     return pairs
 
 
-def elas_module(subsampling: bool):
+def elas_module(subsampling: bool, threads: int = -1):
     """A standalone StereoELAS as the pipeline configures it (thesis preset)."""
     from bvs.modules.StereoELAS import StereoELAS
 
-    elas = StereoELAS("elas", preset="thesis", subsampling=subsampling)
+    opts = {"threads": threads} if threads >= 0 else {}
+    elas = StereoELAS("elas", preset="thesis", subsampling=subsampling, **opts)
     elas.setup()
     return elas
 
@@ -209,8 +213,8 @@ def ground_outputs(maps: list, images: list) -> tuple[float, float]:
 
 def main(argv=None) -> int:
     a = _args(argv)
-    if a.elas_threads > 0:
-        os.environ["NUMBA_NUM_THREADS"] = str(a.elas_threads)  # before numba is imported
+    if a.numba_threads > 0:
+        os.environ["NUMBA_NUM_THREADS"] = str(a.numba_threads)  # before numba is imported
     import numba
 
     import bvs  # noqa: F401
@@ -219,7 +223,8 @@ def main(argv=None) -> int:
     n_frames = ensure_sample(data, a.frames)
     print(f"# machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}, numba {numba.__version__} "
-          f"({numba.config.NUMBA_NUM_THREADS} threads, layer set on first use), load average "
+          f"({numba.config.NUMBA_NUM_THREADS} threads), ELAS threads option "
+          f"{a.elas_threads if a.elas_threads >= 0 else 'as configured'}, load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"# date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; sample {data} "
           f"({n_frames} frames, 1028x768); {a.rounds} rounds per variant after {a.warmup}, "
@@ -231,12 +236,14 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="bvs-pipeline-") as tmp:
         for rep in range(a.repeats):
             for sub in (False, True):
-                elas = elas_module(sub)
+                elas = elas_module(sub, a.elas_threads)
                 maps = elas_maps(elas, pairs)             # also compiles / loads the cache
                 for name, conf, io in variants:
                     out = Path(tmp) / f"{name}-{int(sub)}.avi"
-                    r = run_variant(conf, overrides(data, out, n_frames, sub, io), a.rounds,
-                                    a.warmup, elas, pairs, a.chunk)
+                    sets = overrides(data, out, n_frames, sub, io)
+                    if a.elas_threads >= 0:
+                        sets.append(f"elas.threads={a.elas_threads}")
+                    r = run_variant(conf, sets, a.rounds, a.warmup, elas, pairs, a.chunk)
                     samples.setdefault((name, sub), []).append(r)
                     print(f"  [{rep + 1}/{a.repeats}] {name:13s} subsampling="
                           f"{'on ' if sub else 'off'} {r['period_ms']:7.1f} ms/round "
@@ -247,6 +254,7 @@ def main(argv=None) -> int:
                 every, only1 = ground_outputs(maps, [p[0] for p in pairs])
                 samples.setdefault(("ground-outputs", sub), []).append((every, only1))
     _table(samples, [v[0] for v in variants])
+    print(f"\nnumba threading layer: {numba.threading_layer()}")
     return 0
 
 
