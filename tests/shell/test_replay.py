@@ -12,8 +12,8 @@ import pytest
 import bvs
 from bvs.shell import Shell
 from bvs.shell.module_commands import declared_commands
-from tests.shell.test_shell import spawn_shell
 from tests.support.framework import system
+from tests.support.shell import shell_dialogue
 
 T0 = 1_700_000_000_000_000_000
 
@@ -212,8 +212,7 @@ def test_interactive_replay_in_a_pty(tmp_path, walk):
     conf = tmp_path / "replay.conf"
     conf.write_text(f"[bvs]\nmodules = player(Player), pr(Printer).in(player.out2)\n"
                     f"[player]\nfile = {walk}\n[pr]\nprefix = \"value \"\n", encoding="utf-8")
-    p = spawn_shell(pexpect, conf, tmp_path)
-    try:
+    with shell_dialogue(pexpect, conf, tmp_path) as p:
         p.expect_exact("bvs>")
         p.sendline("step 3")
         for i in range(3):
@@ -239,13 +238,6 @@ def test_interactive_replay_in_a_pty(tmp_path, walk):
         p.expect_exact("round 7 (1 run)")
         p.sendline("rate 4")
         p.expect_exact("mode round, rate 4")
-        p.sendline("quit")
-        p.expect_exact("bye")
-        p.expect(pexpect.EOF)
-    finally:
-        p.close(force=True)
-    assert p.exitstatus == 0, p.before
-    assert "Traceback" not in (p.before or "")
 
 
 def test_the_gui_command_line_reaches_the_player(tmp_path, walk):

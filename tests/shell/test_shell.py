@@ -3,7 +3,6 @@ interactive prompt_toolkit shell driven through a pseudo-terminal."""
 
 from __future__ import annotations
 
-import os
 import re
 import signal
 import textwrap
@@ -13,8 +12,8 @@ import time
 import pytest
 
 from bvs.shell import Shell
-from tests.support.cli import bvs_command
 from tests.support.framework import system
+from tests.support.shell import shell_dialogue, spawn_shell
 
 SCALER = '''
     import bvs
@@ -144,16 +143,6 @@ def test_completion_of_commands_and_ids(shell):
 # -- the real interactive shell --------------------------------------------------------------
 
 
-def spawn_shell(pexpect, conf, home, cwd="home", dimensions=(50, 200)):
-    """``bvs run CONF`` in a pseudo-terminal (HOME and, by default, the working directory
-    ``home``), as a user would start it."""
-    cmd, *args = bvs_command()
-    env = dict(os.environ, PROMPT_TOOLKIT_NO_CPR="1", TERM="xterm", HOME=str(home))
-    kw = {"dimensions": dimensions} if dimensions else {}
-    return pexpect.spawn(cmd, [*args, "run", str(conf)], env=env, encoding="utf-8", timeout=20,
-                         cwd=str(home) if cwd == "home" else cwd, **kw)
-
-
 def test_interactive_shell_in_a_pty(tmp_path):
     pexpect = pytest.importorskip("pexpect")
     mods = tmp_path / "mods"
@@ -162,8 +151,7 @@ def test_interactive_shell_in_a_pty(tmp_path):
     src.write_text(textwrap.dedent(SCALER))
     conf = tmp_path / "shell.conf"
     conf.write_text("[bvs]\nmodulePath = mods\nminRoundTime = 10\nmodules = sc(Scaler)\n")
-    p = spawn_shell(pexpect, conf, tmp_path)
-    try:
+    with shell_dialogue(pexpect, conf, tmp_path) as p:
         p.expect_exact("bvs>")
         p.sendline("step")
         p.expect_exact("scaled 10")
@@ -197,13 +185,6 @@ def test_interactive_shell_in_a_pty(tmp_path):
         # state kept (count continues), new behaviour visible
         p.expect_exact(f"swapped {(paused + 1) * 10 + 1}")
         p.expect_exact(f"round {paused + 1} (1 run)")
-        p.sendline("quit")
-        p.expect_exact("bye")
-        p.expect(pexpect.EOF)
-    finally:
-        p.close(force=True)
-    assert p.exitstatus == 0, p.before
-    assert "Traceback" not in (p.before or "")
     assert (tmp_path / ".bvs_history").read_text().count("+step") >= 2  # history kept
 
 
