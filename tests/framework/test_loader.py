@@ -178,15 +178,23 @@ SWAP_V2 = SWAP_V1.replace("self.count * self.factor", "self.count * self.factor 
 SWAP_SAME_SIZE = SWAP_V1.replace("self.count * self.factor", "self.count - self.factor")
 
 
+def swap_files(tmp_path, conf_name, conf_text):
+    """``mods/`` with the test libraries and Swap (SWAP_V1), and the config ``conf_name``
+    holding ``conf_text``: (config path, Swap.py path)."""
+    write_libraries(tmp_path / "mods")
+    path = module_file(tmp_path / "mods", "Swap", SWAP_V1)
+    conf = tmp_path / conf_name
+    conf.write_text(conf_text)
+    return conf, path
+
+
 @pytest.fixture
 def swap_system(tmp_path, monkeypatch):
     # Write bytecode caches (PYTHONDONTWRITEBYTECODE may be set): a stale .pyc must not win.
     monkeypatch.setattr(sys, "dont_write_bytecode", False)
-    write_libraries(tmp_path / "mods")
-    path = module_file(tmp_path / "mods", "Swap", SWAP_V1)
-    conf = tmp_path / "swap.conf"
-    conf.write_text("[bvs]\nmodulePath = mods\nmodules = s(Src)\n"
-                    "modules += w(Swap).inValue(s.out)\nmodules += +r(Rec).in(w.out)\n")
+    conf, path = swap_files(tmp_path, "swap.conf",
+                            "[bvs]\nmodulePath = mods\nmodules = s(Src)\n"
+                            "modules += w(Swap).inValue(s.out)\nmodules += +r(Rec).in(w.out)\n")
     with bvs.BVS(config=conf, log=False) as s:
         yield s, path
 
@@ -262,10 +270,8 @@ def test_hotswap_unknown_id(swap_system):
 
 
 def test_hotswap_rebinds_every_instance_of_the_library(tmp_path):
-    write_libraries(tmp_path / "mods")
-    path = module_file(tmp_path / "mods", "Swap", SWAP_V1)
-    conf = tmp_path / "two.conf"
-    conf.write_text("[bvs]\nmodulePath = mods\nmodules = a(Swap), +b(Swap)\n")
+    conf, path = swap_files(tmp_path, "two.conf",
+                            "[bvs]\nmodulePath = mods\nmodules = a(Swap), +b(Swap)\n")
     with bvs.BVS(config=conf, log=False) as s:
         s.step(1)
         path.write_text(textwrap.dedent(SWAP_V2))
@@ -405,11 +411,9 @@ def test_hotswap_refuses_a_connector_type_that_no_longer_fits(swap_system):
 
 
 def test_hotswap_type_change_allowed_without_type_matching(tmp_path):
-    write_libraries(tmp_path / "mods")
-    path = module_file(tmp_path / "mods", "Swap", SWAP_V1)
-    conf = tmp_path / "nt.conf"
-    conf.write_text("[bvs]\nmodulePath = mods\nconnectorTypeMatching = off\nmodules = s(Src)\n"
-                    "modules += w(Swap).inValue(s.out)\n")
+    conf, path = swap_files(tmp_path, "nt.conf",
+                            "[bvs]\nmodulePath = mods\nconnectorTypeMatching = off\n"
+                            "modules = s(Src)\nmodules += w(Swap).inValue(s.out)\n")
     with bvs.BVS(config=conf, log=False) as s:
         path.write_text(textwrap.dedent(SWAP_STR_IN))
         assert s.hotswap("w") is True
