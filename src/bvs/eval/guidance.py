@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from ..dataset import Dataset, DatasetError, layout
+from .aggregate import json_safe
 
 __all__ = ["GUIDANCE_KEYS", "ORACLE", "AdviceRecord", "alert_latencies", "blocked_agreement",
            "evaluate_guidance", "guidance_for", "guidance_json", "guidance_metrics",
@@ -372,15 +373,12 @@ def guidance_for(root: str | os.PathLike, out: str | os.PathLike | None, setting
 # -- reports -----------------------------------------------------------------------------
 
 def _fmt(v: Any) -> str:
-    if v is None:
+    """A table cell: integers as such, other numbers with 3 significant digits, NaN/None –."""
+    if v is None or (isinstance(v, float) and np.isnan(v)):
         return "–"
-    if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+    if isinstance(v, (int, np.integer)) or float(v).is_integer():
         return str(int(v))
-    v = float(v)
-    if np.isnan(v):
-        return "–"
-    return f"{v:.0f}" if v.is_integer() and abs(v) >= 10 else f"{v:.3f}".rstrip("0").rstrip(
-        ".") if abs(v) < 10 else f"{v:.1f}"
+    return f"{float(v):.3g}"
 
 
 def guidance_table_md(res: dict[str, Any]) -> str:
@@ -414,23 +412,9 @@ def guidance_text(res: dict[str, Any], out: str | os.PathLike | None = None) -> 
             f"{_fmt(m['latency_median_frames'])} frames")
 
 
-def _json_safe(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return None if np.isnan(obj) else float(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
-
 def guidance_json(res: dict[str, Any]) -> dict[str, Any]:
     """The JSON-ready part of a guidance result (without the per-frame records)."""
-    return _json_safe({k: v for k, v in res.items() if k != "records"})
+    return json_safe({k: v for k, v in res.items() if k != "records"})
 
 
 def write_guidance(res: dict[str, Any], out: str | os.PathLike) -> list[Path]:
