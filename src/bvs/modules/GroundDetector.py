@@ -6,6 +6,8 @@ A thin adapter over :func:`bvs.ground.detect`; figure 4.1 connects it as
 detector's one parameter declaration, :data:`bvs.ground.PARAMETERS`. ``method`` picks
 any detector of :mod:`bvs.ground.registry` (default ``thesis``); the others' parameters
 are the options ``<method><Param>`` (``refinedCell``, see :mod:`bvs.ground.method`).
+Each round only the outputs that something reads (a connected input or a
+:meth:`bvs.BVS.tap`, see ``Output.active``) are built; figure 4.1 reads ``out1`` alone.
 """
 
 from __future__ import annotations
