@@ -31,8 +31,14 @@ def register(subparsers) -> None:
                    metavar="SECTION.NAME=VALUE", help="a fixed setting (as bvs eval --set)")
     p.add_argument("--stereo", choices=sources(), default="elas", metavar="SOURCE",
                    help="disparity source, as bvs eval (default elas)")
-    p.add_argument("--metric", choices=METRIC_KEYS, default="acc_fixed",
-                   help="ranking figure (default acc_fixed)")
+    from ..eval.sweep import RANK_ALIASES
+
+    p.add_argument("--rank", "--metric", dest="metric", default="acc_fixed",
+                   choices=(*RANK_ALIASES, *METRIC_KEYS), metavar="METRIC",
+                   help="ranking figure, x̄ over videos: "
+                   + ", ".join(f"{k} ({v})" for k, v in RANK_ALIASES.items())
+                   + " or a results.json key (" + ", ".join(METRIC_KEYS) + "); "
+                   "default acc_fixed")
     p.add_argument("--workers", type=positive_int, default=max(1, min(4, os.cpu_count() or 1)),
                    help="processes of the local Dask cluster (default: min(4, CPUs))")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",

@@ -98,8 +98,11 @@ def cluster(workers: int = 1, scheduler: str | None = None,
         finally:
             c.close()
         return
+    # loopback only; no dashboard, and the scheduler's HTTP routes (health) on a free port
     local = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1,
                          processes=True, host="127.0.0.1", dashboard_address=None,
+                         scheduler_kwargs={"dashboard": False,
+                                           "dashboard_address": "127.0.0.1:0"},
                          silence_logs=logging.WARNING)
     try:
         c = Client(local)

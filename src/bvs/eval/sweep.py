@@ -37,9 +37,28 @@ from .run import _detector_settings, parse_settings
 from .sources import sources
 from .tables import COLUMNS
 
-__all__ = ["expand_grids", "sweep", "sweep_md"]
+__all__ = ["RANK_ALIASES", "expand_grids", "rank_key", "sweep", "sweep_md"]
 
 log = logging.getLogger("bvs.eval")
+
+#: Short names of ``--rank`` (the fixed-threshold figures for F and accuracy).
+RANK_ALIASES = {"auc": "auc_roc", "roc": "auc_roc", "ap": "auc_pr", "pr": "auc_pr",
+                "f05": "f05_fixed", "f1": "f1_fixed", "accuracy": "acc_fixed",
+                "acc": "acc_fixed"}
+
+
+def rank_key(name: str) -> str:
+    """The :data:`bvs.eval.metrics.METRIC_KEYS` key of a ``--rank`` name (or alias).
+
+    Examples
+    --------
+    >>> rank_key("auc"), rank_key("f05_best")
+    ('auc_roc', 'f05_best')
+    """
+    key = RANK_ALIASES.get(name, name)
+    if key not in METRIC_KEYS:
+        raise ConfigError(f"--rank {name!r}: one of {', '.join((*RANK_ALIASES, *METRIC_KEYS))}")
+    return key
 
 
 def expand_grids(grids: list[str]) -> tuple[list[str], list[list[str]]]:
@@ -108,7 +127,8 @@ def sweep(dataset: str | os.PathLike, out: str | os.PathLike, *, detector: str =
     assignments : list of str, optional
         Fixed ``--set`` texts applied to every combination (the grid wins).
     metric : str
-        Ranking key, one of :data:`bvs.eval.metrics.METRIC_KEYS` (the x̄ over videos).
+        Ranking key, one of :data:`bvs.eval.metrics.METRIC_KEYS` or :data:`RANK_ALIASES`
+        (the x̄ over videos).
     workers, scheduler, client
         A local Dask cluster of ``workers`` processes, or the cluster at ``scheduler``, or
         an existing ``distributed.Client``.
@@ -119,8 +139,7 @@ def sweep(dataset: str | os.PathLike, out: str | os.PathLike, *, detector: str =
         ``axes``, ``rows`` (ranked: ``params``, ``mean``, ``frames``, ``failed``), ``best``,
         ``metric``, ``failures`` (frame, parameters and error of every failed task).
     """
-    if metric not in METRIC_KEYS:
-        raise ConfigError(f"--metric {metric!r}: one of {', '.join(METRIC_KEYS)}")
+    metric = rank_key(metric)
     if stereo not in sources():
         raise DatasetError(f"unknown stereo source {stereo!r}; one of {', '.join(sources())}")
     axes, combos = expand_grids(grids)
@@ -165,50 +184,29 @@ def sweep(dataset: str | os.PathLike, out: str | os.PathLike, *, detector: str =
 
 def _run(root: Path, tasks: list[tuple[str, int]], plan: list[tuple], workers: int,
          scheduler: str | None, client: Any, progress: bool):
-    from distributed import Client, LocalCluster, as_completed
-    from tqdm import tqdm
+    """Every (combination, frame) task on the engine (:mod:`bvs.eval.engine`); failures
+    are collected with their frame and parameters, the rest goes on."""
+    from .engine import run_tasks
 
-    own_cluster = own_client = None
-    if client is None:
-        if scheduler:
-            client = own_client = Client(scheduler)
-        else:
-            own_cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1,
-                                       processes=True, dashboard_address=":0")
-            client = own_client = Client(own_cluster)
-    meta = {}
-    futures = []
-    try:
-        for i, (_, s, cdir, ddir) in enumerate(plan):
-            for v, f in tasks:
-                fut = client.submit(_task, str(root), v, f, s, str(cdir) if cdir else None,
-                                    str(ddir) if ddir else None, pure=False)
-                meta[fut.key] = (i, v, f)
-                futures.append(fut)
-        frames: dict[int, list] = {}
-        failures = []
-        bar = tqdm(total=len(futures), unit="task", desc="bvs sweep", disable=not progress)
-        try:
-            for fut in as_completed(futures):
-                i, v, f = meta[fut.key]
-                try:
-                    frames.setdefault(i, []).append(fut.result())
-                except Exception as exc:   # noqa: BLE001 (reported, the rest goes on)
-                    combo = " ".join(plan[i][0])
-                    msg = f"video {v} frame {f} ({combo}): {type(exc).__name__}: {exc}"
-                    log.error("sweep task failed: %s", msg)
-                    failures.append({"video": v, "frame": f, "params": plan[i][0],
-                                     "error": f"{type(exc).__name__}: {exc}"})
-                bar.update()
-        finally:
-            bar.close()
-    finally:
-        if own_client is not None:
-            own_client.close()
-        if own_cluster is not None:
-            own_cluster.close()
+    jobs, labels, which = [], [], []
+    for i, (combo, s, cdir, ddir) in enumerate(plan):
+        for v, f in tasks:   # absolute paths: the workers may run on other machines
+            jobs.append((str(root.resolve()), v, f, s,
+                         str(Path(cdir).resolve()) if cdir else None,
+                         str(Path(ddir).resolve()) if ddir else None))
+            labels.append({"video": v, "frame": f, "params": list(combo)})
+            which.append(i)
+    # _task looked up here, not bound at import: tests replace it
+    results, failed = run_tasks(_task, jobs, labels=labels, workers=workers,
+                                scheduler=scheduler, client=client, keep_going=True,
+                                progress=progress, desc="bvs sweep", unit="task")
+    frames: dict[int, list] = {}
+    for i, r in zip(which, results, strict=True):
+        if r is not None:
+            frames.setdefault(i, []).append(r)
     for rs in frames.values():
         rs.sort(key=lambda r: (r.video, r.frame))
+    failures = [{**f.label, "error": f.error} for f in sorted(failed, key=lambda f: f.index)]
     return frames, failures
 
 
@@ -228,7 +226,9 @@ def sweep_md(result: dict[str, Any]) -> str:
         cells.append(str(r["frames"]) + (f" ({r['failed']} failed)" if r["failed"] else ""))
         lines.append("| " + " | ".join(cells) + " |")
     if result["failures"]:
-        lines += ["", f"{len(result['failures'])} failed tasks (see sweep.json)."]
+        lines += ["", f"{len(result['failures'])} failed tasks (see sweep.json):", ""]
+        lines += [f"- video {f['video']} frame {f['frame']} ({' '.join(f['params'])}): "
+                  f"{f['error']}" for f in result["failures"]]
     return "\n".join(lines) + "\n"
 
 
