@@ -141,6 +141,7 @@ class CaptureCV(bvs.Module):
         self.sink = None
         self._drops_reported = 0
         self._drops_logged_at = 0.0
+        self._ended = False
 
     # -- lifecycle --------------------------------------------------------------
 
@@ -246,7 +247,9 @@ class CaptureCV(bvs.Module):
         fs = self.source.read()
         self._report_drops()
         if fs is None:
-            self.log.info("end of data after frame %s", getattr(self.source, "counter", "?"))
+            if not self._ended:  # once, not again in every round of the drain
+                self.log.info("end of data after frame %s", getattr(self.source, "counter", "?"))
+                self._ended = True
             return bvs.Status.SHUTDOWN
         if not fs.complete:
             return bvs.Status.NOINPUT
