@@ -59,7 +59,7 @@ CONFIGS = {
 }
 SET_CONFIGS = {"set1": ("robotics_pol1", "robotics_pol0", "middlebury_pol0"),
                "set2": ("robotics_pol0", "middlebury_pol0", "thesis_pol0")}
-STAGES = ("descriptor", "support points", "triangulation", "planes", "grid vector",
+STAGES = ("descriptor", "support points", "triangulation", "planes", "grid vector", "rasterisation",
           "dense matching", "left/right check", "speckle removal", "gap interpolation",
           "adaptive mean", "median")
 
@@ -318,6 +318,13 @@ NOTES = """Notes:
   times are under load and vary from run to run; only the ratios, measured side by side
   in one process (SGBM interleaved round by round), mean something, and even they move
   by about +-0.1-0.2 under heavy load.
+- Goals of issue 14: ours / SGBM <= 0.80 on one thread and <= 0.55 on two free cores,
+  on every pair; compare the ratio ranges above (the CPU-time column is the steadier
+  single-thread figure under load). Two free cores were not available on the shared
+  machine: "2 threads" ran beside other jobs.
+- omp vs tbb: with GNU OpenMP two threads are much slower than one once another process
+  takes CPU (static slices wait for the busy core); TBB's work stealing does not. TBB is
+  the layer bvs.elas chooses (bvs.elas.threads).
 - The maps do not depend on the thread count or the threading layer (tests/elas).
 - Parity: a map that misses a limit is a strict xfail in tests/elas/test_parity.py with
   its figures; the limits are not loosened (docs/elas.md: sim_corridor_39)."""
