@@ -56,6 +56,21 @@ def _check_prefix(bag, at_least):
             assert (r.value == r.value[0]).all()
 
 
+def _sigkill_when(child: subprocess.Popen, ready, file, pause: float) -> None:
+    """SIGKILL ``child`` ``pause`` seconds after ``ready(file)`` first holds (which it must
+    within 60 s, the child still running); the child is reaped in any case."""
+    try:
+        deadline = time.monotonic() + 60
+        while not ready(file):
+            assert child.poll() is None and time.monotonic() < deadline
+            time.sleep(0.02)
+        time.sleep(pause)
+        os.kill(child.pid, signal.SIGKILL)
+    finally:
+        child.kill()
+        child.wait(10)
+
+
 @pytest.mark.parametrize("compression", ["lz4", "zstd", "none"])
 def test_sigkill_at_random_moments(tmp_path, compression):
     rng = random.Random(11)
@@ -65,16 +80,8 @@ def test_sigkill_at_random_moments(tmp_path, compression):
         path, log = tmp_path / f"k{k}.mcap", tmp_path / f"k{k}.log"
         child = subprocess.Popen([sys.executable, str(script), str(path), str(log),
                                   compression, str(k)])
-        try:
-            deadline = time.monotonic() + 60
-            while not (log.exists() and log.read_text().count("\n") >= 2):
-                assert child.poll() is None and time.monotonic() < deadline
-                time.sleep(0.02)
-            time.sleep(rng.uniform(0.0, 0.6))
-            os.kill(child.pid, signal.SIGKILL)
-        finally:
-            child.kill()
-            child.wait(10)
+        _sigkill_when(child, lambda f: f.exists() and f.read_text().count("\n") >= 2, log,
+                      rng.uniform(0.0, 0.6))
         lines = log.read_text().split()[1:]
         finished = int(lines[-1]) if lines else 0
         bag = Bag(path)
@@ -143,16 +150,8 @@ def test_sigkill_of_bvs_run_with_a_recorder(tmp_path):
         child = subprocess.Popen([sys.executable, "-m", "bvs.cli.main", "run", str(conf),
                                   "--no-shell"], stdout=subprocess.DEVNULL,
                                  stderr=subprocess.DEVNULL)
-        try:
-            deadline = time.monotonic() + 60
-            while not (out.exists() and out.stat().st_size > 2000):
-                assert child.poll() is None and time.monotonic() < deadline
-                time.sleep(0.02)
-            time.sleep(rng.uniform(0.05, 0.5))
-            os.kill(child.pid, signal.SIGKILL)
-        finally:
-            child.kill()
-            child.wait(10)
+        _sigkill_when(child, lambda f: f.exists() and f.stat().st_size > 2000, out,
+                      rng.uniform(0.05, 0.5))
         with Bag(out) as bag:
             values = [r.value for r in bag]
             assert bag.topics() == ["c/out"] and not bag.info[0].complete
