@@ -91,6 +91,19 @@ def test_threaded_example_gives_the_single_pool_outputs_two_rounds_later(layout)
     assert single[0][1].shape == (H, W, 3) and single[0][1].std() > 0
 
 
+def test_threaded_example_runs_headless(layout, monkeypatch):
+    """``bvs run examples/ground_detection_threaded.conf --no-shell`` as a user runs it:
+    every frame is written, and the run ends by the capture's end of data."""
+    from bvs.cli.main import main
+
+    monkeypatch.chdir(layout)
+    conf = str(layout / "examples" / "ground_detection_threaded.conf")
+    assert main(["run", conf, "--no-shell", "--set", "elas.disp_max=32"]) == 0
+    got = read_all(VideoSource([str(layout / "out" / "demo" /
+                                    "ground_detection_threaded.avi")]))
+    assert len(got) == FRAMES and got[0].images[0].shape == (H, W, 3)
+
+
 def test_threaded_example_pools(layout):
     conf = str(layout / "examples" / "ground_detection_threaded.conf")
     specs = {s.id: s.pool for s in specs_from_config(bvs.Config.from_file(conf))}
