@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import json
 import logging
-import multiprocessing
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -318,24 +317,12 @@ def evaluate_guidance(dataset: str | os.PathLike, out: str | os.PathLike | None 
     jobs = [j for j in jobs if j[2]]
     if not jobs:
         raise DatasetError(f"{root}: no labelled frames for --guidance")
-    from tqdm import tqdm
+    from .engine import run_tasks  # the one engine of bvs eval (Dask for workers > 1)
 
-    bar = tqdm(total=len(jobs), unit="video", desc="bvs eval --guidance",
-               disable=not progress)
-    by_video: dict[str, list[AdviceRecord]] = {}
-    try:
-        if workers <= 1 or len(jobs) == 1:
-            for job in jobs:
-                by_video[job[1]] = _video_records(job)
-                bar.update()
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with ctx.Pool(min(workers, len(jobs))) as pool:
-                for recs in pool.imap_unordered(_video_records, jobs, chunksize=1):
-                    by_video[recs[0].video] = recs
-                    bar.update()
-    finally:
-        bar.close()
+    done, _ = run_tasks(_video_records, [(j,) for j in jobs],
+                        labels=[{"video": j[1]} for j in jobs], workers=workers,
+                        progress=progress, desc="bvs eval --guidance", unit="video")
+    by_video: dict[str, list[AdviceRecord]] = {j[1]: r for j, r in zip(jobs, done, strict=True)}
     order = [j[1] for j in jobs]
     records = [r for v in order for r in by_video[v]]
     res = {
