@@ -13,7 +13,7 @@ import pytest
 
 from bvs.cli.main import main
 from tests.support.cli import bvs_command, run_bvs
-from tests.support.framework import write_conf
+from tests.support.framework import FAN, write_conf
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "counter.conf"
@@ -208,16 +208,7 @@ def test_new_module_refuses_existing_files(tmp_path, capsys):
 
 
 def test_describe_shows_connectors_made_in_init(tmp_path, capsys):
-    (tmp_path / "Fan.py").write_text(
-        "import bvs\n\n"
-        "class Fan(bvs.Module):\n"
-        "    numNodes = bvs.Option(int, 2, 'outputs out1..N')\n\n"
-        "    def __init__(self, *args, **kw):\n"
-        "        super().__init__(*args, **kw)\n"
-        "        for i in range(1, self.numNodes + 1):\n"
-        "            self.add_output(f'out{i}', int, f'node {i}')\n\n"
-        "    def execute(self):\n"
-        "        pass\n")
+    (tmp_path / "Fan.py").write_text(textwrap.dedent(FAN))
     assert main(["modules", "--module-path", str(tmp_path), "--describe", "Fan"]) == 0
     out = capsys.readouterr().out
     assert [ln.split()[:3] for ln in out.splitlines() if ln.strip().startswith("out")] == [

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import textwrap
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ import pytest
 import bvs
 from bvs.connector import InputPort, OutputPort, types_compatible
 from bvs.errors import ConfigError, ConnectError
-from tests.support.framework import system
+from tests.support.framework import FAN, system
 
 
 def wired(tp=object):
@@ -201,17 +202,7 @@ def test_status_values_and_none_is_ok():
 def test_dynamic_connectors_connect_through_the_config(tmp_path):
     fan = tmp_path / "mods" / "Fan.py"
     fan.parent.mkdir(parents=True)
-    fan.write_text(
-        "import bvs\n\n"
-        "class Fan(bvs.Module):\n"
-        "    numNodes = bvs.Option(int, 2, 'outputs out1..N')\n\n"
-        "    def __init__(self, *args, **kw):\n"
-        "        super().__init__(*args, **kw)\n"
-        "        for i in range(1, self.numNodes + 1):\n"
-        "            self.add_output(f'out{i}', int)\n\n"
-        "    def execute(self):\n"
-        "        for i, port in enumerate(self.outputs.values(), 1):\n"
-        "            port.send(i * 100 + self.info.round)\n")
+    fan.write_text(textwrap.dedent(FAN))
     body = "modules = f(Fan)\nmodules += r(Rec).in(f.out3)\n"
     with system(tmp_path, body + "[f]\nnumNodes = 3\n") as s:
         assert set(s.module("f").outputs) == {"out1", "out2", "out3"}

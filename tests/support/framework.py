@@ -111,6 +111,25 @@ LIBRARIES = {
 }
 
 
+# A library whose outputs out1..N are made in __init__ from the option numNodes (not in
+# LIBRARIES: write it where a test needs it). Output k sends k * 100 + the round number.
+FAN = '''
+    import bvs
+
+    class Fan(bvs.Module):
+        numNodes = bvs.Option(int, 2, 'outputs out1..N')
+
+        def __init__(self, *args, **kw):
+            super().__init__(*args, **kw)
+            for i in range(1, self.numNodes + 1):
+                self.add_output(f'out{i}', int, f'node {i}')
+
+        def execute(self):
+            for i, port in enumerate(self.outputs.values(), 1):
+                port.send(i * 100 + self.info.round)
+'''
+
+
 def write_libraries(directory: Path, names=None) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     for name, src in LIBRARIES.items():
