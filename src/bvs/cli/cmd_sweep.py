@@ -14,7 +14,7 @@ def register(subparsers) -> None:
         "sweep", help="evaluate a ground detector over parameter grids (Dask)",
         description="Evaluates --detector at every combination of the --grid axes on every "
         "labelled frame of DATASET, on a local Dask cluster (--workers) or an existing one "
-        "(--scheduler), and writes sweep.md/csv/json ranked by --metric and "
+        "(--scheduler), and writes sweep.md/csv/json ranked by --rank and "
         "plots/sweep_PARAM.png to OUTDIR. Reruns and interrupted sweeps reuse the per-frame "
         "cache (OUTDIR/cache, on a path every worker shares).")
     p.add_argument("dataset", metavar="DATASET", help="dataset folder in the thesis layout")
