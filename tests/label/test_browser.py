@@ -7,7 +7,6 @@ BVS_REQUIRE_SHARED=1 is set, in which case it fails.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import cv2
@@ -15,35 +14,15 @@ import numpy as np
 import pytest
 
 from bvs.label import label_mask, serve
+from tests.support.browser import REBIND, headless_chromium
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-#: Stands in for DNS rebinding: a foreign name that resolves to 127.0.0.1.
-REBIND = "rebind.test"
 H, W = 60, 80
-
-
-def _need(ok: bool, why: str) -> None:
-    if ok:
-        return
-    if "1" in (os.environ.get("BVS_REQUIRE_BROWSER"), os.environ.get("BVS_REQUIRE_SHARED")):
-        pytest.fail(why + " (required by BVS_REQUIRE_BROWSER/BVS_REQUIRE_SHARED)")
-    pytest.skip(why + " (install it with: apt-get install -y chromium)")
 
 
 @pytest.fixture(scope="module")
 def browser():
-    _need(Path(CHROMIUM).is_file(), f"{CHROMIUM} not found")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _need(False, "python package playwright not installed")
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
-                               args=ARGS + [f"--host-resolver-rules=MAP {REBIND} 127.0.0.1"])
+    with headless_chromium() as b:
         yield b
-        b.close()
 
 
 def make_dataset(root: Path) -> Path:
