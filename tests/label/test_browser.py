@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from bvs.label import label_mask, serve
-from tests.support.browser import REBIND, headless_chromium
+from tests.support.browser import REBIND, headless_chromium, serve_html
 
 H, W = 60, 80
 
@@ -275,9 +275,6 @@ def test_other_origin_cannot_change_a_label(browser, tmp_path):
     """A page from another local origin (another loopback port) tries every simple way to wipe
     a label (no-cors text/plain and form fetches, an HTML form POST, CORS JSON, even with the
     real token) and to read the frames: nothing changes, nothing is read."""
-    import threading
-    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-
     srv = serve(make_dataset(tmp_path), port=0)
     polys = [{"mode": "include", "points": INCLUDE}]
     mpath = tmp_path / "meta/section/alpha/frame_00030.png"
@@ -287,19 +284,7 @@ def test_other_origin_cannot_change_a_label(browser, tmp_path):
     before = mpath.read_bytes(), mpath.with_suffix(".json").read_bytes()
     html = ATTACK.replace("TARGET", srv.base_url).replace("REALTOKEN", srv.token).encode()
 
-    class Evil(BaseHTTPRequestHandler):
-        def do_GET(self):
-            self.send_response(200)
-            self.send_header("Content-Type", "text/html")
-            self.send_header("Content-Length", str(len(html)))
-            self.end_headers()
-            self.wfile.write(html)
-
-        def log_message(self, *a):
-            pass
-
-    evil = ThreadingHTTPServer(("127.0.0.1", 0), Evil)
-    threading.Thread(target=evil.serve_forever, daemon=True).start()
+    evil = serve_html(html)
     page = browser.new_page()
     try:
         page.goto(f"http://127.0.0.1:{evil.server_address[1]}/")

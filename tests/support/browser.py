@@ -13,8 +13,10 @@ BVS_REQUIRE_SHARED=1 is set, in which case it fails. Use it from a fixture::
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import pytest
@@ -48,3 +50,25 @@ def headless_chromium() -> Iterator:
                                args=ARGS + [f"--host-resolver-rules=MAP {REBIND} 127.0.0.1"])
         yield b
         b.close()
+
+
+def serve_html(html: bytes) -> ThreadingHTTPServer:
+    """A foreign site for the cross-origin tests: an HTTP server on 127.0.0.1 (another port,
+    so another origin than the tool) answering every GET with ``html``, in a daemon thread.
+    Its page is ``http://127.0.0.1:{server.server_address[1]}/``; stop it with
+    ``shutdown()`` and ``server_close()``."""
+
+    class Page(BaseHTTPRequestHandler):
+        def do_GET(self):
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html")
+            self.send_header("Content-Length", str(len(html)))
+            self.end_headers()
+            self.wfile.write(html)
+
+        def log_message(self, *a):
+            pass
+
+    server = ThreadingHTTPServer(("127.0.0.1", 0), Page)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    return server
