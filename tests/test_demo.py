@@ -25,13 +25,19 @@ def test_demo_config_draws_the_advice_over_the_ground_picture():
     assert specs["vid"].connections["in1"] == ("guide", "out1")
 
 
-def test_demo_pipeline_writes_the_video_and_the_guidance_wav(tmp_path):
-    (tmp_path / "examples").mkdir()
-    shutil.copy(ROOT / "examples" / "guidance.conf", tmp_path / "examples")
-    generate(tmp_path / "data" / "sample", videos=["sidewalk"], frames=4, scale=0.2,
+def tiny_demo(root: Path) -> Path:
+    """examples/guidance.conf beside a 4-frame sidewalk sample at 1/5 scale."""
+    (root / "examples").mkdir()
+    shutil.copy(ROOT / "examples" / "guidance.conf", root / "examples")
+    generate(root / "data" / "sample", videos=["sidewalk"], frames=4, scale=0.2,
              progress=False)
-    out = tmp_path / "out" / "demo"
+    out = root / "out" / "demo"
     out.mkdir(parents=True)
+    return out
+
+
+def test_demo_pipeline_writes_the_video_and_the_guidance_wav(tmp_path):
+    out = tiny_demo(tmp_path)
     video, wav = run_pipeline(tmp_path / "examples" / "guidance.conf", out)
     cap = cv2.VideoCapture(str(video))
     frames = []
@@ -50,4 +56,19 @@ def test_demo_pipeline_writes_the_video_and_the_guidance_wav(tmp_path):
     sonified, srate = audio.read_wav(out / "guidance_sonify.wav")
     assert abs(len(sonified) / srate - 4 / 15) < 0.01         # 1/15 s of sound per frame
     assert len(sound) / rate >= 4 / 15 - 0.01 and np.abs(sound).max() > 0.01
-    assert (out / "guidance_speech.wav").is_file() == (speech.speech_unavailable() is None)
+    if speech.speech_unavailable() is None:       # the speech is mixed in
+        spoken, srate = audio.read_wav(out / "guidance_speech.wav")
+        assert len(sound) / rate >= len(spoken) / srate - 0.01
+
+
+def test_demo_without_espeak_says_so_and_mixes_the_sonification_only(tmp_path, monkeypatch,
+                                                                      capsys):
+    out = tiny_demo(tmp_path)
+    monkeypatch.setattr(speech, "speech_unavailable", lambda: "espeak-ng not found")
+    _, wav = run_pipeline(tmp_path / "examples" / "guidance.conf", out)
+    said = [line for line in capsys.readouterr().out.splitlines() if "speech" in line]
+    assert said == ["[demo] no speech in the guidance WAV: espeak-ng not found (make speech "
+                    "installs espeak-ng)"]
+    sound, rate = audio.read_wav(wav)
+    sonified, srate = audio.read_wav(out / "guidance_sonify.wav")
+    assert len(sound) / rate == len(sonified) / srate

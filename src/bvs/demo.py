@@ -107,10 +107,10 @@ def run_pipeline(conf: Path, out: Path) -> tuple[Path, Path | None]:
     if snapshot is not None:
         cv2.imwrite(str(out / "ground_detection_frame.png"), snapshot)
     _say(f"pipeline ran {rounds} rounds")
-    parts = [p for p in (speech_wav, sonify_wav) if p.is_file()]
-    if not speech_wav.is_file():
-        why = speech.speech_unavailable() or "no speech WAV was written"
+    why = speech.speech_unavailable()      # Speech then writes a silent track
+    if why:
         _say(f"no speech in the guidance WAV: {why} (make speech installs espeak-ng)")
+    parts = [p for p in ((sonify_wav,) if why else (speech_wav, sonify_wav)) if p.is_file()]
     if not parts:
         return video, None
     return video, audio.mix_wavs(parts, out / "guidance.wav")
