@@ -1,5 +1,8 @@
 """Regenerate benchmarks/thesis_tables.md: thesis figures 4.14 and 4.15 on the
-full 20-scene synthetic set, with ELAS disparities and with ground-truth disparities.
+full 20-scene synthetic set, with ELAS disparities and with ground-truth disparities,
+and the comparison of every registered ground detector on the same frames and
+disparities (``bvs eval --detector thesis,...``), with the ROC comparison figures
+docs/img/detectors_roc_{elas,gt}.png.
 
 Ground truth separates detector failures from stereo failures (thesis 4.4). The
 synthetic data differ from the Flower-Box dataset, so the thesis' own x̄ row is
@@ -14,10 +17,13 @@ import argparse
 import datetime
 import os
 import platform
+import shutil
 import time
 from pathlib import Path
 
-from bvs.eval import evaluate, table_md
+from bvs.eval import table_md
+from bvs.eval.compare import compare, comparison_md
+from bvs.ground import registry
 from bvs.sim import generate
 
 HERE = Path(__file__).resolve().parent
@@ -42,10 +48,17 @@ def main() -> None:
     t_sim = time.perf_counter() - t0
     sections = []
     timings = {}
+    comparisons = {}
+    names = registry.names()
     for stereo in ("gt", "elas"):
         t = time.perf_counter()
-        results = evaluate(data, HERE.parent / "out" / f"thesis_tables_{stereo}", stereo=stereo,
-                           workers=args.workers)
+        out = HERE.parent / "out" / f"thesis_tables_{stereo}"
+        both = compare(data, out, names, stereo=stereo, workers=args.workers)
+        results = both["detectors"]["thesis"]
+        comparisons[stereo] = both["comparison"]
+        img = HERE.parent / "docs" / "img" / f"detectors_roc_{stereo}.png"
+        img.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(out / "plots" / "roc_pr_comparison.png", img)
         timings[stereo] = time.perf_counter() - t
         # Nest the report's own headings under this section's.
         md = [("#" + line) if line.startswith("## ") else line
@@ -58,6 +71,17 @@ def main() -> None:
         title = {"gt": "Ground-truth disparity (detector alone)",
                  "elas": "ELAS disparity (thesis StereoELAS settings)"}[stereo]
         sections += [f"## {title}", *md[1:], ""]
+    cmp = ["## All detectors (bvs eval --detector " + ",".join(names) + ")", "",
+           "Every registered detector on the same frames and disparities, each at its own",
+           "default operating threshold t (thesis: π/8; the others' defaults were picked on",
+           "other walks, `bvs sim --seed 1`, see docs/ground.md). Per-detector tables:",
+           "`out/thesis_tables_{gt,elas}/NAME/table.md`.", ""]
+    for stereo, title in (("elas", "ELAS disparity (thesis StereoELAS settings)"),
+                          ("gt", "Ground-truth disparity (detectors alone)")):
+        cmp += [f"### {title}", "", comparison_md(comparisons[stereo]),
+                f"![ROC and PR of all detectors, {stereo}](../docs/img/detectors_roc_{stereo}.png)",
+                ""]
+    sections += cmp
     w, h = int(round(1028 * args.scale)), int(round(768 * args.scale))
     head = [
         "# Thesis tables on the synthetic 20-scene set",
