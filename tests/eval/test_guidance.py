@@ -132,6 +132,11 @@ def test_cli_guidance_reports_a_missed_wall(tmp_path, capsys):
     assert g["overall"]["blocked_precision"] is None      # nothing predicted blocked
     assert g["config"]["stereo"] == "precomputed" and g["config"]["detector"] == "thesis"
     assert "walk" in (out / "guidance.md").read_text()
+    rc = main(["eval", str(ds), "--stereo", "precomputed", "--guidance", "--out", str(out),
+               "--no-plots", "--workers", "1", "--quiet", "--set", "ground.block_size=16",
+               "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and doc["guidance"]["overall"]["missed_alerts"] == 1
 
 
 def test_cli_guidance_takes_one_detector(tmp_path, capsys):
