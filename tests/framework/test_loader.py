@@ -188,6 +188,16 @@ def swap_files(tmp_path, conf_name, conf_text):
     return conf, path
 
 
+def refused_swap(s, path, source, caplog) -> list[str]:
+    """Write ``source`` as Swap.py and hot-swap ``w``, which must fail: the messages that
+    logged "hotswap w failed, keeping the old code"."""
+    path.write_text(source)
+    with caplog.at_level(logging.ERROR, logger="bvs.system"):
+        assert s.hotswap("w") is False
+    return [r.getMessage() for r in caplog.records
+            if "hotswap w failed, keeping the old code" in r.getMessage()]
+
+
 @pytest.fixture
 def swap_system(tmp_path, monkeypatch):
     # Write bytecode caches (PYTHONDONTWRITEBYTECODE may be set): a stale .pyc must not win.
@@ -230,11 +240,8 @@ def test_hotswap_same_size_edit_within_a_second(swap_system):
 def test_hotswap_broken_source_keeps_old_code(swap_system, caplog):
     s, path = swap_system
     s.step(2)
-    path.write_text("import bvs\nclass Swap(bvs.Module)\n    pass\n")
-    with caplog.at_level(logging.ERROR, logger="bvs.system"):
-        assert s.hotswap("w") is False
-    assert any("hotswap w failed, keeping the old code" in r.getMessage() and "SyntaxError"
-               in r.getMessage() for r in caplog.records)
+    failed = refused_swap(s, path, "import bvs\nclass Swap(bvs.Module)\n    pass\n", caplog)
+    assert any("SyntaxError" in m for m in failed)
     path.write_text(textwrap.dedent(SWAP_V1.replace("class Swap", "class Renamed")))
     assert s.hotswap("w") is False
     s.step(1)
@@ -352,11 +359,8 @@ def test_sys_exit_in_constructor_or_setup_is_a_setup_error(tmp_path, where, mess
 def test_sys_exit_at_hotswap_keeps_the_old_code(swap_system, caplog):
     s, path = swap_system
     s.step(2)
-    path.write_text("import sys\nsys.exit(7)\n")
-    with caplog.at_level(logging.ERROR, logger="bvs.system"):
-        assert s.hotswap("w") is False
-    assert any("hotswap w failed, keeping the old code" in r.getMessage()
-               and "sys.exit(7)" in r.getMessage() for r in caplog.records)
+    failed = refused_swap(s, path, "import sys\nsys.exit(7)\n", caplog)
+    assert any("sys.exit(7)" in m for m in failed)
     s.step(1)
     assert s.module("w").out.value == 30  # the old code: count 3 * factor 10
 
@@ -383,13 +387,10 @@ SWAP_STR_IN = SWAP_V1.replace("inValue = bvs.Input(int)", "inValue = bvs.Input(s
 def test_hotswap_refuses_to_drop_a_connected_output(swap_system, caplog):
     s, path = swap_system
     s.step(2)
-    path.write_text(textwrap.dedent(SWAP_NO_OUT))
-    with caplog.at_level(logging.ERROR, logger="bvs.system"):
-        assert s.hotswap("w") is False
+    failed = refused_swap(s, path, textwrap.dedent(SWAP_NO_OUT), caplog)
     assert s.hotswap_error.startswith("module 'w': output 'out' is connected to r.in but the "
                                       "new Swap has no output 'out'")
-    assert any("hotswap w failed, keeping the old code" in r.getMessage()
-               for r in caplog.records)
+    assert failed
     w = s.module("w")
     s.step(1)
     assert w.out.value == 30 and "result" not in w.outputs  # old code, old connectors
