@@ -7,6 +7,7 @@ import json
 import pytest
 
 from bvs.cli.main import main
+from bvs.eval.cache import TMP_MARK
 from bvs.testing.scenes import make_dataset
 
 distributed = pytest.importorskip("distributed")
@@ -37,7 +38,8 @@ def _sweep(dataset, out, scheduler, *extra):
 def _entries(out):
     """The per-frame result entries (cache/KEY/VIDEO/frame_N.npz), not the disparities."""
     return {p.relative_to(out): p.stat().st_mtime_ns
-            for p in (out / "cache").glob("*/*/frame_*.npz") if p.parts[-3] != "disparity"}
+            for p in (out / "cache").glob("*/*/frame_*.npz")
+            if p.parts[-3] != "disparity" and TMP_MARK not in p.name}   # not half-written
 
 
 def test_sweep_on_a_cluster_ranks_every_combination(dataset, tmp_path, scheduler, capsys):
@@ -107,3 +109,36 @@ def test_interrupted_sweep_resumes_to_the_same_table(dataset, tmp_path, threads,
     assert resumed == (tmp_path / "fresh" / "sweep.md").read_text()
     assert json.loads((out / "sweep.json").read_text())["rows"] == \
         json.loads((tmp_path / "fresh" / "sweep.json").read_text())["rows"]
+
+
+def test_sweep_killed_mid_way_resumes_to_the_same_table(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import time
+
+    from tests.support.cli import popen_bvs
+
+    root = make_dataset(tmp_path / "ds", frames=tuple(range(30, 38)))   # 16 frames
+    args = ["sweep", root, "--stereo", "precomputed", "--grid",
+            "ground.thesis.block_size=8,16,32", "--grid", "ground.max_deviation=0.2,0.3,0.4",
+            "--workers", "1", "--quiet", "--no-plots"]
+    out = tmp_path / "run"
+    proc = popen_bvs(*args, "--out", out, stdout=subprocess.DEVNULL,
+                     stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while proc.poll() is None and len(_entries(out) if out.exists() else ()) < 20:
+            assert time.monotonic() < deadline, "bvs sweep wrote no cache entries"
+            time.sleep(0.005)
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)          # interrupted: 20 or so of 144 done
+    finally:
+        proc.wait(timeout=60)
+    done = _entries(out)
+    assert len(done) >= 20 and not (out / "sweep.md").exists() or proc.returncode == 0
+    assert main([*map(str, args), "--out", str(out)]) == 0       # resume
+    after = _entries(out)
+    assert len(after) == 144 and all(after[p] == t for p, t in done.items())
+    assert main([*map(str, args), "--out", str(tmp_path / "fresh")]) == 0
+    assert (out / "sweep.md").read_text() == (tmp_path / "fresh" / "sweep.md").read_text()

@@ -104,3 +104,19 @@ def test_a_scheduler_address_needs_a_protocol(dataset):
     with pytest.raises(ConfigError, match="tcp://HOST:PORT"):
         run_tasks(evaluate_frame, [(str(dataset), "walk", 30, Settings())],
                   scheduler="localhost:8786", progress=False)
+
+
+def test_bvs_eval_scheduler_option(dataset, tmp_path, client):
+    import json
+
+    from bvs.cli.main import main
+
+    args = [str(dataset), "--stereo", "precomputed", "--quiet", "--no-plots"]
+    assert main(["eval", *args, "--workers", "1", "--out", str(tmp_path / "here")]) == 0
+    with distributed.get_task_stream(client=client) as stream:
+        assert main(["eval", *args, "--scheduler", client.scheduler.address,
+                     "--out", str(tmp_path / "there")]) == 0
+    assert len(stream.data) == 4                      # the 4 frames ran on that cluster
+    here, there = (json.loads((tmp_path / d / "results.json").read_text())
+                   for d in ("here", "there"))
+    assert there["overall"] == here["overall"] and there["videos"] == here["videos"]
