@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numba as nb
 import numpy as np
 
@@ -50,56 +51,57 @@ def _sobel8(img, du, dv):
             dv[v, u] = min(255, max(0, ry))
 
 
-@nb.njit(nogil=True, cache=True, parallel=True)
-def _assemble(du, dv, desc, tex):
+def _tap_kernel(offsets) -> np.ndarray:
+    k = np.zeros((5, 5), np.float32)
+    for dx, dy in offsets:
+        k[dy + 2, dx + 2] += 1.0
+    return k
+
+
+#: the descriptor's sample positions as 5x5 correlation kernels (the centre weighs 2)
+_KERNEL_DU = _tap_kernel(DU_OFFSETS)
+_KERNEL_DV = _tap_kernel(DV_OFFSETS)
+
+
+def _texture(du: np.ndarray, dv: np.ndarray, tex: np.ndarray) -> None:
+    """Texture of every pixel from the Sobel maps: sum of |byte - 128| over the 16
+    descriptor bytes (the centre twice); 2048 (= 16 * 128) where the descriptor is 0.
+
+    OpenCV's SIMD ``absdiff`` and ``filter2D`` (integer weights, exact) do the sums."""
     h, w = du.shape
-    for v in nb.prange(h):
-        inner = BORDER <= v < h - BORDER
-        for u in range(w):
-            if not inner or u < BORDER or u >= w - BORDER:
-                for k in range(16):
-                    desc[v, u, k] = 0
-                tex[v, u] = 2048  # a zero descriptor has texture 16 * 128
-                continue
-            b0 = du[v - 2, u]
-            b1 = du[v - 1, u - 2]
-            b2 = du[v - 1, u]
-            b3 = du[v - 1, u + 2]
-            b4 = du[v, u - 1]
-            b5 = du[v, u]
-            b7 = du[v, u + 1]
-            b8 = du[v + 1, u - 2]
-            b9 = du[v + 1, u]
-            b10 = du[v + 1, u + 2]
-            b11 = du[v + 2, u]
-            b12 = dv[v - 1, u]
-            b13 = dv[v, u - 1]
-            b14 = dv[v, u + 1]
-            b15 = dv[v + 1, u]
-            desc[v, u, 0] = b0
-            desc[v, u, 1] = b1
-            desc[v, u, 2] = b2
-            desc[v, u, 3] = b3
-            desc[v, u, 4] = b4
-            desc[v, u, 5] = b5
-            desc[v, u, 6] = b5
-            desc[v, u, 7] = b7
-            desc[v, u, 8] = b8
-            desc[v, u, 9] = b9
-            desc[v, u, 10] = b10
-            desc[v, u, 11] = b11
-            desc[v, u, 12] = b12
-            desc[v, u, 13] = b13
-            desc[v, u, 14] = b14
-            desc[v, u, 15] = b15
-            tex[v, u] = (abs(np.int32(b0) - 128) + abs(np.int32(b1) - 128)
-                         + abs(np.int32(b2) - 128) + abs(np.int32(b3) - 128)
-                         + abs(np.int32(b4) - 128) + 2 * abs(np.int32(b5) - 128)
-                         + abs(np.int32(b7) - 128) + abs(np.int32(b8) - 128)
-                         + abs(np.int32(b9) - 128) + abs(np.int32(b10) - 128)
-                         + abs(np.int32(b11) - 128) + abs(np.int32(b12) - 128)
-                         + abs(np.int32(b13) - 128) + abs(np.int32(b14) - 128)
-                         + abs(np.int32(b15) - 128))
+    a = cv2.absdiff(du, 128, dst=buffer("tex_a", (h, w), np.uint8))
+    b = cv2.absdiff(dv, 128, dst=buffer("tex_b", (h, w), np.uint8))
+    fa = cv2.filter2D(a, cv2.CV_16S, _KERNEL_DU, dst=buffer("tex_fa", (h, w), np.int16),
+                      borderType=cv2.BORDER_CONSTANT)
+    fb = cv2.filter2D(b, cv2.CV_16S, _KERNEL_DV, dst=buffer("tex_fb", (h, w), np.int16),
+                      borderType=cv2.BORDER_CONSTANT)
+    out = cv2.add(fa, fb, dst=tex, dtype=cv2.CV_32S)
+    if out is not tex and not np.shares_memory(out, tex):
+        tex[...] = out
+    bd = BORDER
+    tex[:bd] = 2048
+    tex[h - bd:] = 2048
+    tex[:, :bd] = 2048
+    tex[:, w - bd:] = 2048
+
+
+def _assemble(du: np.ndarray, dv: np.ndarray, desc: np.ndarray) -> None:
+    """Interleave the 16 shifted Sobel samples into ``desc`` (OpenCV's SIMD ``merge``
+    writes the inner region in place), with zeros within ``BORDER`` px of the border."""
+    h, w = du.shape
+    b = BORDER
+    desc[:b] = 0
+    desc[h - b:] = 0
+    desc[:, :b] = 0
+    desc[:, w - b:] = 0
+    if h <= 2 * b or w <= 2 * b:
+        return
+    planes = [src[b + dy:h - b + dy, b + dx:w - b + dx]
+              for src, offsets in ((du, DU_OFFSETS), (dv, DV_OFFSETS)) for dx, dy in offsets]
+    inner = desc[b:h - b, b:w - b]
+    out = cv2.merge(planes, dst=inner)
+    if out is None or not np.shares_memory(out, desc):  # OpenCV allocated a new array
+        inner[...] = out
 
 
 def descriptor_and_texture(img: np.ndarray, out=None) -> tuple[np.ndarray, np.ndarray]:
@@ -115,7 +117,8 @@ def descriptor_and_texture(img: np.ndarray, out=None) -> tuple[np.ndarray, np.nd
         desc, tex = out
     du, dv = buffer("sobel_du", (h, w), np.uint8), buffer("sobel_dv", (h, w), np.uint8)
     _sobel8(img, du, dv)
-    _assemble(du, dv, desc, tex)
+    _assemble(du, dv, desc)
+    _texture(du, dv, tex)
     return desc, tex
 
 
