@@ -14,7 +14,7 @@ from bvs.calib import PatternSpec, load_calibration, save_shot
 from bvs.calib.synthetic import demo_rig, render_stereo_shots, render_view
 from bvs.capture import VideoSink, VideoSource, read_all
 from bvs.cli.main import main
-from tests.support.cli import popen_bvs
+from tests.support.cli import bvs_process
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 W, H = 640, 480
@@ -139,7 +139,6 @@ def test_thesis_figure_4_1_style_config(tmp_path, monkeypatch):
 def test_sigterm_leaves_a_playable_recording(tmp_path):
     """An endless system (looping video -> recorder) stopped by SIGTERM finalises the file."""
     import signal
-    import subprocess
     import time
 
     rng = np.random.default_rng(3)
@@ -154,9 +153,7 @@ def test_sigterm_leaves_a_playable_recording(tmp_path):
         "minRoundTime = 0.01\nlogStatistics = off\n"
         "[video]\nvideoFiles = src.avi\nloop = on\n"
         "[recorder]\nmode = record\nvideoFiles = out.avi\n")
-    proc = popen_bvs("run", "loop.conf", "--no-shell", cwd=tmp_path,
-                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with bvs_process("run", "loop.conf", "--no-shell", cwd=tmp_path) as proc:
         deadline = time.monotonic() + 30
         while not (tmp_path / "out.avi").exists() and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -164,9 +161,6 @@ def test_sigterm_leaves_a_playable_recording(tmp_path):
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 0, err
     got = read_all(VideoSource([str(tmp_path / "out.avi")]))
     assert len(got) > 4                               # looped at least once

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from bvs.cli.main import main
-from tests.support.cli import bvs_command, run_bvs
+from tests.support.cli import bvs_process, run_bvs
 from tests.support.framework import FAN, write_conf
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -100,15 +100,10 @@ def test_signal_stops_cleanly_with_teardown(tmp_path, sig):
     conf.write_text(f"[bvs]\nmodulePath = mods\nminRoundTime = 5\nmodules = w(Worker)\n"
                     f"modules += +w2(Worker.w2)\n[w]\npath = {out_file}\n"
                     f"[w2]\npath = {out_file}.2\n")
-    proc = subprocess.Popen([*bvs_command(), "run", str(conf), "--no-shell"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with bvs_process("run", conf, "--no-shell") as proc:
         assert proc.stdout.readline().strip() == "worker running"
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 0, err
     assert f"{signal.Signals(sig).name}: stopping after this round" in err
     assert "Traceback" not in err
@@ -217,18 +212,13 @@ def test_describe_shows_connectors_made_in_init(tmp_path, capsys):
 
 def test_sigterm_with_piped_commands_tears_down(tmp_path):
     conf, out_file = _worker_conf(tmp_path, "p.conf", "piped.txt")
-    proc = subprocess.Popen([*bvs_command(), "run", str(conf)], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with bvs_process("run", conf, stdin=subprocess.PIPE) as proc:
         proc.stdin.write("step 4\n")
         proc.stdin.flush()
         assert proc.stdout.readline().strip() == "worker running"
         assert proc.stdout.readline().strip() == "round 4 (4 run)"
         proc.send_signal(signal.SIGTERM)  # stdin stays open: the shell is waiting for input
         out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 0, err
     assert out_file.read_text().splitlines()[-1] == "closed"
     assert Path(f"{out_file}.teardown").exists()
@@ -354,9 +344,7 @@ def test_second_sigterm_abandons_a_module_stuck_in_execute(tmp_path):
     conf = tmp_path / "s.conf"
     conf.write_text(f"[bvs]\nmodulePath = mods\nmodules = w(Worker), +st(Stuck)\n"
                     f"[w]\npath = {out_file}\n")
-    proc = subprocess.Popen([*bvs_command(), "run", str(conf), "--no-shell"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with bvs_process("run", conf, "--no-shell") as proc:
         assert proc.stdout.readline().strip() == "worker running"
         assert proc.stdout.readline().strip() == "stuck now"
         proc.send_signal(signal.SIGTERM)
@@ -367,9 +355,6 @@ def test_second_sigterm_abandons_a_module_stuck_in_execute(tmp_path):
         assert line.strip() == "bvs: SIGTERM: stopping after this round"
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 130, err
     assert "SIGTERM again: not waiting for the round to end" in err
     assert "module st abandoned in execute() after" in _summary(err)

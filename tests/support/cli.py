@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -23,3 +25,16 @@ def run_bvs(*args, input=None, timeout=60, cwd=None) -> subprocess.CompletedProc
 def popen_bvs(*args, **kwargs) -> subprocess.Popen:
     """Start ``bvs ARGS...``; ``kwargs`` go to :class:`subprocess.Popen`."""
     return subprocess.Popen([*bvs_command(), *map(str, args)], **kwargs)
+
+
+@contextmanager
+def bvs_process(*args, **kwargs) -> Iterator[subprocess.Popen]:
+    """``bvs ARGS...`` running for the block (text stdout and stderr piped unless ``kwargs``
+    say otherwise); killed when the block leaves it running (a failed assert, a timeout)."""
+    kwargs = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True, **kwargs}
+    proc = popen_bvs(*args, **kwargs)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
