@@ -91,17 +91,20 @@ def cell_moments(disparity: np.ndarray, cell: int, sub: int = 4) -> dict[str, np
         dsum = cv2.resize(np.where(ok, crop, np.float32(0)), size,
                           interpolation=cv2.INTER_AREA).astype(np.float64)
     cnt = frac * (s * s)
-    mean_d = np.divide(dsum, frac, out=np.zeros_like(dsum), where=frac > 0)
     k = c // s
     xs = (np.arange(k) + 0.5) * s - 0.5             # sub-cell centres inside a cell
-    w = cnt.reshape(ny, k, nx, k)
-    wd = (cnt * mean_d).reshape(ny, k, nx, k)
-    wy = w.sum(axis=3)                              # (ny, k, nx): weight per sub-row
-    wx = w.sum(axis=1)                              # (ny, nx, k): weight per sub-column
-    return {"n": wy.sum(axis=1), "x": wx @ xs, "y": np.einsum("ikj,k->ij", wy, xs),
-            "xx": wx @ (xs * xs), "yy": np.einsum("ikj,k->ij", wy, xs * xs),
-            "xy": np.einsum("iajb,a,b->ij", w, xs, xs), "d": wd.sum(axis=(1, 3)),
-            "xd": wd.sum(axis=1) @ xs, "yd": np.einsum("ikj,k->ij", wd.sum(axis=3), xs)}
+    gx = np.tile(xs, nx)[None, :]                   # each sub-cell's offset in its cell
+    gy = np.tile(xs, ny)[:, None]
+    w = cnt
+    wd = dsum * float(s * s)                        # Σd of the sub-cell
+
+    def cells(a: np.ndarray) -> np.ndarray:         # sums over the k x k sub-cells
+        return cv2.resize(a, (nx, ny), interpolation=cv2.INTER_AREA) * float(k * k)
+
+    wx, wy = w * gx, w * gy
+    return {"n": cells(w), "x": cells(wx), "y": cells(wy), "xx": cells(wx * gx),
+            "yy": cells(wy * gy), "xy": cells(wx * gy), "d": cells(wd),
+            "xd": cells(wd * gx), "yd": cells(wd * gy)}
 
 
 def window_gradients(m: dict[str, np.ndarray], cell: int, radius: int

@@ -162,7 +162,12 @@ class Detector:
              **kwargs: Any) -> np.ndarray:
         """The accessible section at the operating threshold (bool, image size)."""
         full = self.resolve(params)
-        return self.run(disparity, full, **kwargs).score <= self.threshold(full)
+        out = self.run(disparity, full, **kwargs)
+        t = self.threshold(full)
+        if out.blocks is not None:     # compare per block, expand the booleans only
+            b = out.blocks
+            return expand_blocks(b.values <= t, b.shape, b.block_size)
+        return out.pixels <= t
 
     def sources(self) -> list[Path]:
         """The source files its results depend on (for the evaluation cache key): the
