@@ -97,3 +97,24 @@ def test_camera_detector_without_calibration_names_the_file(tmp_path):
     root = make_dataset(tmp_path / "nocalib")
     with pytest.raises(DatasetError, match="calib.yml: detector normals needs the camera"):
         beval.evaluate(root, None, stereo="gt", detector="normals", progress=False)
+
+
+def test_cache_key_follows_the_detectors_source(monkeypatch):
+    import dataclasses
+
+    from bvs.eval.detectors import detector_fingerprint
+    from bvs.ground import registry
+    from bvs.ground.vdisparity import VDISPARITY
+
+    fp = detector_fingerprint.__wrapped__                      # uncached
+    base = fp("vdisparity")
+    assert fp("vdisparity") == base != fp("thesis")
+    moved = dataclasses.replace(VDISPARITY, fn=_other_score)   # its code lives elsewhere
+    monkeypatch.setitem(registry._REGISTRY, "vdisparity", moved)
+    assert fp("vdisparity") != base
+
+
+def _other_score(d, p, *, image=None, camera=None, state=None):
+    from bvs.ground.registry import Output
+
+    return Output(pixels=np.zeros(d.shape))

@@ -258,6 +258,6 @@ def _score(disparity: np.ndarray, p: dict[str, Any], *, image=None, camera=None,
 
 REFINED = register(Detector(
     "refined", PARAMETERS, _score, "threshold",
-    summary="least-squares window gradients on 16-px cells, deviation from the frame's "
-    "ground gradient, upward search (this project)",
+    summary="least-squares window gradients on width/32 cells, magnitude and ground-plane "
+    "checks, noise-adaptive threshold, upward search (this project)",
     reference="this project, docs/ground.md"))
