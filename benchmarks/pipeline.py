@@ -10,7 +10,10 @@ process, side by side:
   each with and without ELAS subsampling;
 - ELAS's own time on the same rectified frames, measured in the same run, alone in
   the main thread (the floor of the pipelined period: issue 14 asks period <= 1.10 x);
-- GroundDetector with all outputs connected against out1 only (what figure 4.1 reads).
+- GroundDetector with all outputs connected against out1 only (what figure 4.1 reads);
+- "+mem": the same configs with the capture replaced by the sample's frames decoded
+  once and sent from memory, a camera without PNG decoding (optimistic: a real camera
+  still converts its frames, about 1-2 ms).
 
 Per-module figures are the framework's statistics (``info.modules[id].total_ms /
 rounds``) over the measured rounds. The sample loops (``video.loop``), so the number
@@ -58,7 +61,8 @@ def _args(argv=None) -> argparse.Namespace:
     ap.add_argument("--chunk", type=int, default=4,
                     help="rounds between two ELAS-alone samples")
     ap.add_argument("--only", default="",
-                    help="comma-separated variants: single, single+io, pipelined-io, pipelined")
+                    help="comma-separated variants: single, single+io, pipelined-io, "
+                         "pipelined, single+mem, pipelined+mem")
     return ap.parse_args(argv)
 
 
@@ -238,9 +242,12 @@ def main(argv=None) -> int:
             for sub in (False, True):
                 elas = elas_module(sub, a.elas_threads)
                 maps = elas_maps(elas, pairs)             # also compiles / loads the cache
-                for name, conf, io in variants:
+                for name, conf, io, mem in variants:
                     out = Path(tmp) / f"{name}-{int(sub)}.avi"
                     sets = overrides(data, out, n_frames, sub, io)
+                    if mem:
+                        conf, extra = memory_config(conf, Path(tmp), data, min(n_frames, 12))
+                        sets += extra
                     if a.elas_threads >= 0:
                         sets.append(f"elas.threads={a.elas_threads}")
                     r = run_variant(conf, sets, a.rounds, a.warmup, elas, pairs, a.chunk)
@@ -258,12 +265,62 @@ def main(argv=None) -> int:
     return 0
 
 
-VARIANTS = [
-    ("single", SINGLE, False),
-    ("single+io", SINGLE, True),
-    ("pipelined-io", THREADED, False),
-    ("pipelined", THREADED, True),
+VARIANTS = [  # name, config, read-ahead and writer threads, frames from memory
+    ("single", SINGLE, False, False),
+    ("single+io", SINGLE, True, False),
+    ("pipelined-io", THREADED, False, False),
+    ("pipelined", THREADED, True, False),
+    ("single+mem", SINGLE, True, True),
+    ("pipelined+mem", THREADED, True, True),
 ]
+
+#: A camera without decoding: the sample's frames decoded once, sent round after round.
+MEMORY_CAPTURE = '''
+import numpy as np
+
+import bvs
+
+
+class MemoryCapture(bvs.Module):
+    """Stereo frames from an .npz file (left, right), sent in a loop."""
+
+    frames = bvs.Option(str, "", "npz file with arrays left and right")
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.add_output("out1", np.ndarray)
+        self.add_output("out2", np.ndarray)
+        self.k = 0
+
+    def setup(self):
+        with np.load(self.frames) as z:
+            self.left, self.right = list(z["left"]), list(z["right"])
+
+    def execute(self):
+        k = self.k % len(self.left)
+        self.k += 1
+        self.out1.send(self.left[k])   # read-only after send: the same arrays every loop
+        self.out2.send(self.right[k])
+'''
+
+
+def memory_config(conf: Path, tmp: Path, data: Path, n: int) -> tuple[Path, list[str]]:
+    """``conf`` with the capture replaced by :data:`MEMORY_CAPTURE` on the sample's first
+    ``n`` frames (grey, as ``readColor = off`` reads them); returns it and its overrides."""
+    import cv2
+    import numpy as np
+
+    lib = tmp / "MemoryCapture.py"
+    if not lib.exists():
+        lib.write_text(MEMORY_CAPTURE)
+        names = [data / "img" / "sidewalk" / f"frame_{k:05d}" for k in range(n)]
+        np.savez(tmp / "frames.npz",
+                 left=np.stack([cv2.imread(f"{b}.png", cv2.IMREAD_GRAYSCALE) for b in names]),
+                 right=np.stack([cv2.imread(f"{b}R.png", cv2.IMREAD_GRAYSCALE) for b in names]))
+    out = tmp / f"mem-{conf.name}"
+    text = conf.read_text().replace("cap(CaptureCV.video)", "cap(MemoryCapture.memory)")
+    out.write_text(text)
+    return out, [f"bvs.modulePath={tmp}", f"memory.frames={tmp / 'frames.npz'}"]
 
 
 def _table(samples: dict, names: list[str]) -> None:
