@@ -5,7 +5,7 @@ import pytest
 
 import bvs
 from bvs.calib.calibfile import StereoCalibration, save_calibration
-from bvs.errors import ModuleConfigError
+from bvs.errors import ConfigError, ModuleConfigError
 from bvs.ground import registry
 from bvs.ground.method import option_name
 from bvs.modules.GroundDetector import GroundDetector
@@ -51,7 +51,7 @@ def test_camera_from_the_calibration_option(tmp_path):
 
 
 def test_bad_method_or_missing_calibration_name_the_option():
-    with pytest.raises(ModuleConfigError, match="option method: unknown ground detector"):
-        GroundDetector("g", method="nope").setup()
+    with pytest.raises(ConfigError, match="'nope' is not one of"):
+        GroundDetector("g", method="nope")
     with pytest.raises(ModuleConfigError, match="option calibration: detector ransac_plane"):
         GroundDetector("g", method="ransac_plane").setup()

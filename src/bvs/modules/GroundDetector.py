@@ -31,7 +31,8 @@ class GroundDetector(bvs.Module):
     outAngles = bvs.Output(np.ndarray, doc="block angles θ in [0, π], float64 (NaN: rejected)")
 
     method = bvs.Option(str, "thesis", "ground detector (bvs.ground.registry): thesis, "
-                        "vdisparity, ransac_plane, normals, refined")
+                        "vdisparity, ransac_plane, normals, refined",
+                        choices=ground.registry.names())
     calibration = bvs.Option(str, "", "calibration file, for detectors that need the camera")
     # blockSize, maxDeviation, maxDeviationDegrees, minValidFraction and the other
     # detectors' parameters (refinedCell, ...): attached below
