@@ -88,7 +88,7 @@ def bin_scores(score: np.ndarray, threshold: float) -> tuple[np.ndarray, float]:
     --------
     >>> b, t = bin_scores(np.array([0.0, 0.1, 0.1001, 0.5, 7.0, np.inf]), 0.1)
     >>> (b <= t).tolist(), float(t)
-    [True, True, False, False, False, False, 0.1]
+    ([True, True, False, False, False, False], 0.1)
     """
     s = np.asarray(score, dtype=np.float64)
     t = float(threshold) if threshold > 0 else 1e-3

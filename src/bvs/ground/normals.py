@@ -47,7 +47,7 @@ def surface_normals(disparity: np.ndarray, camera: Any, window: int = 9
     --------
     >>> from bvs.guide import Camera
     >>> y = np.mgrid[0:40, 0:50][0].astype(np.float32)
-    >>> n, ok = surface_normals(0.5 * (y - 5), Camera(100.0, 0.1, 24.5, 19.5), 3)
+    >>> n, ok = surface_normals(0.5 * (y - 19.5), Camera(100.0, 0.1, 24.5, 19.5), 3)
     >>> np.round(n[30, 25], 3).tolist()        # level camera: the ground normal is +y
     [0.0, 1.0, 0.0]
     """
