@@ -117,15 +117,15 @@ def test_sweep_killed_mid_way_resumes_to_the_same_table(tmp_path):
     import subprocess
     import time
 
-    from tests.support.cli import popen_bvs
+    from tests.support.cli import popen_bvs, run_bvs
 
     root = make_dataset(tmp_path / "ds", frames=tuple(range(30, 38)))   # 16 frames
     args = ["sweep", root, "--stereo", "precomputed", "--grid",
             "ground.thesis.block_size=8,16,32", "--grid", "ground.max_deviation=0.2,0.3,0.4",
             "--workers", "1", "--quiet", "--no-plots"]
     out = tmp_path / "run"
-    proc = popen_bvs(*args, "--out", out, stdout=subprocess.DEVNULL,
-                     stderr=subprocess.DEVNULL)
+    log = (tmp_path / "stderr.txt").open("w")
+    proc = popen_bvs(*args, "--out", out, stdout=subprocess.DEVNULL, stderr=log)
     try:
         deadline = time.monotonic() + 120
         while proc.poll() is None and len(_entries(out) if out.exists() else ()) < 20:
@@ -135,10 +135,18 @@ def test_sweep_killed_mid_way_resumes_to_the_same_table(tmp_path):
             os.kill(proc.pid, signal.SIGKILL)          # interrupted: 20 or so of 144 done
     finally:
         proc.wait(timeout=60)
+        log.close()
     done = _entries(out)
-    assert len(done) >= 20 and not (out / "sweep.md").exists() or proc.returncode == 0
-    assert main([*map(str, args), "--out", str(out)]) == 0       # resume
+    why = f"exit {proc.returncode}, {len(done)} entries: {(tmp_path / 'stderr.txt').read_text()}"
+    if proc.returncode != 0:   # killed mid-way (it may also have finished before the kill)
+        assert proc.returncode == -signal.SIGKILL and len(done) >= 20, why
+        assert not (out / "sweep.md").exists(), why
+    # resume in a fresh process too: the cache stamp hashes the bvs.eval sources, which
+    # this test session read when it started (others may edit them in a shared tree)
+    res = run_bvs(*args, "--out", out, timeout=300)
+    assert res.returncode == 0, res.stderr
     after = _entries(out)
     assert len(after) == 144 and all(after[p] == t for p, t in done.items())
+    assert not list((out / "cache").rglob(f"*{TMP_MARK}*"))     # the killed run's cleared
     assert main([*map(str, args), "--out", str(tmp_path / "fresh")]) == 0
     assert (out / "sweep.md").read_text() == (tmp_path / "fresh" / "sweep.md").read_text()

@@ -31,6 +31,7 @@ from ..dataset import Dataset, DatasetError, require
 from ..errors import ConfigError
 from ..parameters import split_assignment
 from .aggregate import aggregate, json_safe
+from .cache import clean_stale
 from .frame import Settings, evaluate_frame
 from .metrics import METRIC_KEYS
 from .run import _detector_settings, parse_settings
@@ -153,6 +154,8 @@ def sweep(dataset: str | os.PathLike, out: str | os.PathLike, *, detector: str =
         raise DatasetError(f"{root}: no labelled frames")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    if cache:
+        clean_stale(out / "cache")   # temporary files of an interrupted run
     plan = []
     for combo in combos:
         kwargs = parse_settings(list(assignments or []) + combo, stereo)
