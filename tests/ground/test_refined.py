@@ -73,3 +73,11 @@ def test_parameters():
         DET.run(d, {"score": "nope"})
     strict = DET.mask(d, {"threshold": 0.1})
     assert strict.sum() < DET.mask(d).sum()
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.5, 1.0, 3.0])
+def test_a_wall_filling_the_view_is_not_accessible(sigma):
+    # the noise-adaptive threshold must not normalise a wall away: no ground at the bottom
+    d = np.full((192, 256), 20.0, np.float32)
+    d += np.random.default_rng(1).normal(0, sigma, d.shape).astype(np.float32)
+    assert DET.mask(d).mean() == 0.0

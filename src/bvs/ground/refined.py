@@ -52,6 +52,10 @@ PARAMETERS = ParamSet("refined parameter", (
           "ground plane in disparity space, in σ (0: off)", low=0.0),
     Param("tolerate", int, 1, "a cell blocks the column only when the next this many "
           "cells above it score as high (0: the thesis' search)", low=0),
+    Param("ground_sigmas", float, 1.0, "the bottom rows must slope like ground by this many "
+          "robust σ, else nothing is accessible (0: off)", low=0.0),
+    Param("max_spread", float, 0.5, "the bottom rows' spread counts up to this (ELAS: median "
+          "0.12, 95th percentile 0.43 on the tuning walks)", low=0.0),
     Param("score", str, "angle", "angle: the thesis' |θ - π/2|; vector: |g - g0|/|g0|"),
     Param("magnitude", float, 0.6, "with score=angle: also max(…, magnitude·|ln(|g|/|g0|)|) "
           "(0: off)", low=0.0),
@@ -175,9 +179,32 @@ def _prior(values: np.ndarray, ok: np.ndarray, rows: int) -> float:
     return float(np.median(values[sl][sel])) if sel.any() else float("nan")
 
 
+def ground_visible(gy: np.ndarray, ok: np.ndarray, rows: int, sigmas: float = 1.0) -> bool:
+    """Whether the bottom ``rows`` cell rows look like ground: their median ``gy``
+    (disparity growing downward) is positive and above ``sigmas`` robust standard
+    deviations of it. A wall or a close obstacle filling the bottom fails (its median
+    ``gy`` is noise around 0); then nothing is accessible.
+
+    Examples
+    --------
+    >>> ok = np.ones((3, 4), bool)
+    >>> ground_visible(np.full((3, 4), 0.08), ok, 2), ground_visible(np.zeros((3, 4)), ok, 2)
+    (True, False)
+    """
+    sl = slice(max(0, gy.shape[0] - rows), None)
+    v = gy[sl][ok[sl]]
+    if v.size == 0:
+        return False
+    med = float(np.median(v))
+    return med > 0 and med > sigmas * 1.4826 * float(np.median(np.abs(v - med)))
+
+
 def _window_score(m: dict[str, np.ndarray], c: int, r: int, p: dict[str, Any]) -> np.ndarray:
     gx, gy, frac = window_gradients(m, c, r)
     ok = (frac >= p["min_valid_fraction"]) & np.isfinite(gx) & np.isfinite(gy)
+    if p["ground_sigmas"] > 0 and not ground_visible(gy, ok, p["prior_rows"],
+                                                      p["ground_sigmas"]):
+        return np.full(gx.shape, np.inf)
     if p["score"] == "angle":
         theta = np.arctan2(gy, gx)
         theta = np.where(theta < 0, theta + np.pi, theta)
@@ -208,7 +235,8 @@ def cell_scores(disparity: np.ndarray, p: dict[str, Any]) -> np.ndarray:
         s = np.maximum(s, p["fine_weight"] * _window_score(m, c, p["fine_radius"], p))
     if p["noise_floor"] > 0:     # in units of the bottom rows' own spread (+ a floor)
         spread = _prior(s, np.isfinite(s), p["prior_rows"])
-        s = s / (p["noise_floor"] + (spread if np.isfinite(spread) else 0.0))
+        spread = min(spread, p["max_spread"]) if np.isfinite(spread) else 0.0
+        s = s / (p["noise_floor"] + spread)
     if p["plane"] > 0:
         s = np.maximum(s, p["plane"] * plane_residual(m, c, disparity.shape, p))
     return s
