@@ -120,3 +120,28 @@ def test_bvs_eval_scheduler_option(dataset, tmp_path, client):
     here, there = (json.loads((tmp_path / d / "results.json").read_text())
                    for d in ("here", "there"))
     assert there["overall"] == here["overall"] and there["videos"] == here["videos"]
+
+
+def test_a_comparison_runs_all_detectors_on_one_cluster(dataset, tmp_path, monkeypatch):
+    from bvs.calib.calibfile import StereoCalibration, save_calibration
+    from bvs.eval.compare import compare
+
+    root = tmp_path / "ds"
+    shutil.copytree(dataset, root)
+    save_calibration(layout.calib_path(root), StereoCalibration.identity((256, 192), 220.0,
+                                                                         0.12))
+    here = compare(root, tmp_path / "here", ["thesis", "normals"], stereo="precomputed",
+                   workers=1, progress=False, plots=False)
+    opened = []
+    real = distributed.LocalCluster
+
+    def counted(*args, **kwargs):
+        opened.append(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(distributed, "LocalCluster", counted)
+    there = compare(root, tmp_path / "there", ["thesis", "normals"], stereo="precomputed",
+                    workers=2, progress=False, plots=False)
+    assert len(opened) == 1 and opened[0]["n_workers"] == 2   # once for both detectors
+    assert opened[0]["host"] == "127.0.0.1" and opened[0]["dashboard_address"] is None
+    assert there["comparison"] == here["comparison"]

@@ -66,12 +66,17 @@ def compare(dataset: str | os.PathLike, out: str | os.PathLike | None,
     shared = out_dir / "cache" / "disparity" if out_dir is not None and cache else None
     results: dict[str, Any] = {}
     frames: dict[str, list[FrameResult]] = {}
-    for n in names:
-        res = evaluate(dataset, out_dir / n if out_dir is not None else None, detector=n,
-                       detector_params=params.get(n), disparity_dir=shared, plots=plots,
-                       cache=cache, return_frames=True, **kwargs)
-        frames[n] = res.pop("frames")
-        results[n] = res
+    from .engine import session
+
+    workers = kwargs.pop("workers", 1)   # one cluster for all detectors (bvs.eval.engine)
+    with session(workers, kwargs.pop("scheduler", None), kwargs.pop("client", None)) as c:
+        for n in names:
+            res = evaluate(dataset, out_dir / n if out_dir is not None else None, detector=n,
+                           detector_params=params.get(n), disparity_dir=shared, plots=plots,
+                           cache=cache, return_frames=True, workers=workers, client=c,
+                           **kwargs)
+            frames[n] = res.pop("frames")
+            results[n] = res
     comp = comparison(results)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

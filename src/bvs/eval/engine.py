@@ -30,7 +30,7 @@ from typing import Any
 
 from ..errors import ConfigError
 
-__all__ = ["TaskFailure", "cluster", "run_tasks"]
+__all__ = ["TaskFailure", "cluster", "run_tasks", "session"]
 
 log = logging.getLogger("bvs.eval")
 
@@ -112,6 +112,19 @@ def cluster(workers: int = 1, scheduler: str | None = None,
             c.close()
     finally:
         local.close()
+
+
+@contextlib.contextmanager
+def session(workers: int = 1, scheduler: str | None = None,
+            client: Any = None) -> Iterator[Any]:
+    """One cluster for several :func:`run_tasks` calls (the detectors of a comparison):
+    a client as :func:`cluster` makes it, or None when the calls run in this process
+    (``workers <= 1`` and no cluster named)."""
+    if client is None and not scheduler and workers <= 1:
+        yield None
+        return
+    with cluster(workers, scheduler, client) as c:
+        yield c
 
 
 def run_tasks(fn: Callable[..., Any], jobs: Sequence[tuple], *,
