@@ -52,8 +52,9 @@ PARAMETERS = ParamSet("refined parameter", (
           "ground plane in disparity space, in σ (0: off)", low=0.0),
     Param("tolerate", int, 1, "a cell blocks the column only when the next this many "
           "cells above it score as high (0: the thesis' search)", low=0),
-    Param("ground_sigmas", float, 1.0, "the bottom rows must slope like ground by this many "
+    Param("ground_sigmas", float, 0.5, "the bottom rows must slope like ground by this many "
           "robust σ, else nothing is accessible (0: off)", low=0.0),
+    Param("ground_rows", int, 4, "bottom cell rows of the ground_sigmas check", low=1),
     Param("max_spread", float, 0.5, "the bottom rows' spread counts up to this (ELAS: median "
           "0.12, 95th percentile 0.43 on the tuning walks)", low=0.0),
     Param("score", str, "angle", "angle: the thesis' |θ - π/2|; vector: |g - g0|/|g0|"),
@@ -202,7 +203,7 @@ def ground_visible(gy: np.ndarray, ok: np.ndarray, rows: int, sigmas: float = 1.
 def _window_score(m: dict[str, np.ndarray], c: int, r: int, p: dict[str, Any]) -> np.ndarray:
     gx, gy, frac = window_gradients(m, c, r)
     ok = (frac >= p["min_valid_fraction"]) & np.isfinite(gx) & np.isfinite(gy)
-    if p["ground_sigmas"] > 0 and not ground_visible(gy, ok, p["prior_rows"],
+    if p["ground_sigmas"] > 0 and not ground_visible(gy, ok, p["ground_rows"],
                                                       p["ground_sigmas"]):
         return np.full(gx.shape, np.inf)
     if p["score"] == "angle":
