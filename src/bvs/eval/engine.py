@@ -169,7 +169,12 @@ def run_tasks(fn: Callable[..., Any], jobs: Sequence[tuple], *,
         raise ValueError(f"run_tasks: {len(labels)} labels for {len(jobs)} jobs")
     results: list[Any] = [None] * len(jobs)
     failures: list[TaskFailure] = []
-    bar = tqdm(total=len(jobs), unit=unit, desc=desc, disable=not progress)
+    bar = None   # made once the workers are up: their start-up is not the first task's
+
+    def new_bar() -> Any:
+        nonlocal bar
+        bar = tqdm(total=len(jobs), unit=unit, desc=desc, disable=not progress)
+        return bar
 
     def failed(i: int, exc: BaseException, detail: str) -> None:
         f = TaskFailure(i, labels[i], _error(exc), detail)
@@ -178,6 +183,7 @@ def run_tasks(fn: Callable[..., Any], jobs: Sequence[tuple], *,
 
     try:
         if client is None and not scheduler and (workers <= 1 or len(jobs) <= 1):
+            new_bar()
             for i, job in enumerate(jobs):
                 try:
                     results[i] = fn(*job)
@@ -189,9 +195,10 @@ def run_tasks(fn: Callable[..., Any], jobs: Sequence[tuple], *,
         elif jobs:
             n = min(int(workers), len(jobs))
             with cluster(n, scheduler, client) as c:
-                _on_dask(c, fn, jobs, results, keep_going, failed, bar)
+                _on_dask(c, fn, jobs, results, keep_going, failed, new_bar())
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     return results, failures
 
 
