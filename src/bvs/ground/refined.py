@@ -16,10 +16,15 @@ Steps, all at cell level after two passes over the map:
    a fronto-parallel face (``g ≈ 0``) is refused however its noisy angle falls.
    Windows with fewer than ``min_valid_fraction`` valid pixels score ``+inf``.
 3. **Noise-adaptive threshold.** The score is divided by ``noise_floor`` plus the median
-   score of the bottom rows, so ``threshold`` is in units of the frame's own scatter on
-   the ground: strict on clean disparities, lenient on noisy ones.
+   score of the bottom rows (at most ``max_spread``), so ``threshold`` is in units of the
+   frame's own scatter on the ground: strict on clean disparities, lenient on noisy ones.
+   **Ground check:** unless the bottom ``ground_rows`` slope like ground
+   (:func:`ground_visible`), nothing is accessible, so that a wall filling the view does
+   not set the scale of its own scatter. Optionally (``plane``) also the cell's distance
+   to the frame's ground plane in disparity space, in σ (:func:`plane_residual`).
 4. **Upward search** from the bottom cell row as in thesis 4.1.4: the critical value of a
-   cell is the running maximum of the score up its column.
+   cell is the running maximum of the score up its column; with ``tolerate`` = 1 a cell
+   blocks only together with the cell above it.
 """
 
 from __future__ import annotations
