@@ -33,23 +33,9 @@ CASES = [(s, pair, cfg, key) for s, pairs in (("set1", SET1), ("set2", SET2))
          for pair in pairs for cfg in SET_CONFIGS[s]
          for key in (("D1",) if cfg.endswith("pol1") else ("D1", "D2"))]
 
-_CORRIDOR = ("one support point, (1005, 480) with d = 4 in the corridor floor's lower right "
-             "(best SAD 54 against 61: unique at 0.95, not at ROBOTICS' 0.85), is not in the "
-             "reference; without it this map gives {}. No rule found that removes it and "
-             "holds on the other maps (docs/elas.md)")
-#: measured misses (benchmarks/RESULTS-elas.md); xfail, not skip, so that a fix shows up
-KNOWN_MISSES: dict[tuple[str, str, str], str] = {
-    ("sim_corridor_39", "middlebury_pol0", "D1"):
-        "95.33 % / 96.47 % within 3 px; " + _CORRIDOR.format("99.77 / 99.97"),
-    ("sim_corridor_39", "middlebury_pol0", "D2"):
-        "93.60 % / 94.98 % within 3 px; " + _CORRIDOR.format("99.89 / 99.97"),
-    ("sim_corridor_39", "thesis_pol0", "D1"):
-        "97.79 %, density 92.95 vs 91.25, valid/invalid 98.24 %; "
-        + _CORRIDOR.format("99.74, density 91.25 vs 91.25"),
-    ("sim_corridor_39", "thesis_pol0", "D2"):
-        "96.95 %, density 94.26 vs 92.43, valid/invalid 98.01 %; "
-        + _CORRIDOR.format("99.86, density 92.44 vs 92.43"),
-}
+#: measured misses (benchmarks/RESULTS-elas.md); xfail, not skip, so that a fix shows up.
+#: None since the support search's target range (docs/elas.md, fourth pass).
+KNOWN_MISSES: dict[tuple[str, str, str], str] = {}
 
 _cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from ._simd import sad64
 from ._workspace import buffer
+from .descriptor import BORDER
 
 #: the four diagonal sample offsets (du, dv) of a support-point descriptor
 DIAGONALS = ((-2, -2), (2, -2), (-2, 2), (2, 2))
@@ -45,19 +46,20 @@ def _rows64(desc, step, nv, out):
 def _unique_match(src, dst, base, w, u, sign, dmin, dmax, threshold):
     """Best disparity of row-descriptor ``u`` of ``src`` against ``dst[u + sign*d]``, or -1.
 
-    Both are (rows, w, 64) arrays; ``base`` is the flat offset of the row. Needs at least
-    10 disparities whose target lies inside the image. Unique means
-    best < threshold * second-best (second-best over all other disparities).
+    Both are (rows, w, 64) arrays; ``base`` is the flat offset of the row. The targets
+    are the pixels with a computed descriptor, ``BORDER <= u + sign*d <= w - 1 - BORDER``
+    (reference behaviour; see :func:`candidate_grid`), and at least 10 of them are needed.
+    Unique means best < threshold * second-best (second-best over all other disparities).
     """
     min1 = _HUGE
     min2 = _HUGE
     best = -1
     ia = base + u * 64
-    # the disparities whose target u + sign*d lies in [2, w - 3], in ascending order
+    # the disparities whose target u + sign*d lies in [BORDER, w-1-BORDER], ascending
     if sign < 0:
-        d0, d1 = max(dmin, u - (w - 3)), min(dmax, u - 2)
+        d0, d1 = max(dmin, u - (w - 1 - BORDER)), min(dmax, u - BORDER)
     else:
-        d0, d1 = max(dmin, 2 - u), min(dmax, w - 3 - u)
+        d0, d1 = max(dmin, BORDER - u), min(dmax, w - 1 - BORDER - u)
     nvalid = max(0, d1 - d0 + 1)
     for d in range(d0, d1 + 1):
         c = sad64(src, ia, dst, base + (u + sign * d) * 64)
@@ -111,7 +113,15 @@ def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
     d is ``sum over the 4 diagonals of SAD(desc_l(u+du, v+dv), desc_r(u+du-d, v+dv))``.
     A match is kept when its texture is at least ``support_texture`` in both images, it
     is unique (``best < support_threshold * second_best``) and matching back from the
-    right image agrees within ``lr_threshold``.
+    right image agrees within ``lr_threshold``. Both searches take only the disparities
+    whose target pixel has a computed descriptor (``3 <= u -+ d <= W - 4``), at least 10
+    of them. Read off the oracle: with targets up to ``W - 3`` (the diagonal samples
+    still inside the image) one support point too many survives at the right border of
+    set 2's sim_corridor_39 (the back match from u = 1016 gets 10 disparities instead of
+    9), which fails its MIDDLEBURY and thesis maps (93.6-97.8 %); with this rule they
+    reach 99.74-99.89 % and no other map of either set changes. (A minimum of 11
+    disparities instead of 10 explains the oracle equally well but contradicts
+    reference/elas.md; the lower bound 2 or 3 makes no difference on the oracle.)
 
     The first row and column of the grid (``u = 0`` or ``v = 0``) are never matched and
     hold disparity 0: they count as neighbours in :func:`remove_inconsistent` and
