@@ -44,13 +44,14 @@ def run(args: argparse.Namespace) -> int:
         server.shutdown()
         raise BVSError(f"{args.dataset}: no frames to label (start {args.start}, "
                        f"step {args.step})")
-    print(f"bvs label: {prog['labelled']}/{prog['total']} frames labelled in "
-          f"{len(prog['videos'])} videos", flush=True)
-    print(f"bvs label: serving {server.url}  (Ctrl-C to stop; the URL carries this "
-          "session's token)", flush=True)
-    if not args.no_browser:
-        webbrowser.open(server.url)
+    # Ctrl-C may come as soon as the URL is out: be inside the try before printing it.
     try:
+        print(f"bvs label: {prog['labelled']}/{prog['total']} frames labelled in "
+              f"{len(prog['videos'])} videos", flush=True)
+        print(f"bvs label: serving {server.url}  (Ctrl-C to stop; the URL carries this "
+              "session's token)", flush=True)
+        if not args.no_browser:
+            webbrowser.open(server.url)
         server.wait()
     except KeyboardInterrupt:
         print("bvs label: stopped", flush=True)
