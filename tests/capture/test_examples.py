@@ -48,7 +48,9 @@ def test_record_stereo_example(tmp_path, monkeypatch):
                "--set", "cameras.cameraIndex=cams/a.avi,cams/b.avi"])
     assert rc == 0
     for node, name in ((0, "left"), (1, "right")):
-        got = read_all(VideoSource([f"recordings/{name}.avi"]))
+        # segmentDuration = 1: one-second segments, read back through their playlist
+        assert Path(f"recordings/{name}_000.avi").is_file()
+        got = read_all(VideoSource([f"recordings/{name}.ffconcat"]))
         assert len(got) == 5
         for fs, pair in zip(got, pairs):
             np.testing.assert_array_equal(fs.images[0], pair[node])
