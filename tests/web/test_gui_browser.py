@@ -7,11 +7,7 @@ BVS_REQUIRE_SHARED=1 is set, in which case it fails.
 
 from __future__ import annotations
 
-import os
-import threading
 import time
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from pathlib import Path
 
 import pytest
 
@@ -19,12 +15,8 @@ import bvs
 from bvs.cli.main import main
 from bvs.web.gui import start_gui
 from bvs.web.gui_screenshot import EXAMPLES, figure_4_1_overrides
+from tests.support.browser import REBIND, headless_chromium, serve_html
 from tests.support.framework import write_conf
-
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-REBIND = "rebind.test"   # a foreign name that resolves to 127.0.0.1 (DNS rebinding)
 
 SCALE = '''
 import bvs
@@ -45,26 +37,10 @@ class Scale(bvs.Module):
 CHAIN = "modules = s(Src)\nmodules += +k(Scale).inValue(s.out)\nmodules += r(Rec).in(k.out)\n"
 
 
-def _need(ok: bool, why: str) -> None:
-    if ok:
-        return
-    if "1" in (os.environ.get("BVS_REQUIRE_BROWSER"), os.environ.get("BVS_REQUIRE_SHARED")):
-        pytest.fail(why + " (required by BVS_REQUIRE_BROWSER/BVS_REQUIRE_SHARED)")
-    pytest.skip(why + " (install it with: apt-get install -y chromium)")
-
-
 @pytest.fixture(scope="module")
 def browser():
-    _need(Path(CHROMIUM).is_file(), f"{CHROMIUM} not found")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _need(False, "python package playwright not installed")
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
-                               args=ARGS + [f"--host-resolver-rules=MAP {REBIND} 127.0.0.1"])
+    with headless_chromium() as b:
         yield b
-        b.close()
 
 
 @pytest.fixture
@@ -237,19 +213,7 @@ def test_requests_without_token_from_a_foreign_host_or_origin_are_refused(browse
     }})();
     </script>""".encode()
 
-    class Evil(BaseHTTPRequestHandler):
-        def do_GET(self):
-            self.send_response(200)
-            self.send_header("Content-Type", "text/html")
-            self.send_header("Content-Length", str(len(html)))
-            self.end_headers()
-            self.wfile.write(html)
-
-        def log_message(self, *a):
-            pass
-
-    evil = ThreadingHTTPServer(("127.0.0.1", 0), Evil)
-    threading.Thread(target=evil.serve_forever, daemon=True).start()
+    evil = serve_html(html)
     page = browser.new_page()
     try:
         page.goto(f"http://127.0.0.1:{evil.server_address[1]}/")

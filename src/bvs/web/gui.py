@@ -48,6 +48,7 @@ from starlette.routing import Route
 from ..errors import BVSError
 from ..tap import Tap, TapTimeout, describe_system, jsonable, statistics
 from . import gui_render
+from .pages import file_response, http_error, json_error, static_file
 from .security import json_body
 from .server import WebServer
 
@@ -58,8 +59,6 @@ if TYPE_CHECKING:
 log = logging.getLogger("bvs.gui")
 
 STATIC = Path(__file__).resolve().parent / "static" / "gui"
-_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
-          ".css": "text/css; charset=utf-8", ".svg": "image/svg+xml", ".png": "image/png"}
 #: Default frames per second of a viewport (server side; the page keeps to it too).
 FPS = 10.0
 #: Statistics events per second on the live stream.
@@ -234,17 +233,11 @@ class GuiApp:
     def asgi(self) -> Starlette:
         """The Starlette app (serve it through :class:`bvs.web.WebServer`)."""
 
-        def error(status: int, message: str) -> JSONResponse:
-            return JSONResponse({"error": message}, status)
-
         def index(request: Request) -> Response:
-            return _file(STATIC / "index.html")
+            return file_response(STATIC / "index.html")
 
         def static(request: Request) -> Response:
-            name = request.path_params["name"]
-            if not name or "/" in name or "\\" in name or name.startswith("."):
-                return error(404, f"no static file {name!r}")
-            return _file(STATIC / name)
+            return static_file(STATIC, request.path_params["name"])
 
         def system(request: Request) -> Response:
             d = describe_system(self.system)
@@ -256,7 +249,7 @@ class GuiApp:
             mid, name = request.path_params["module"], request.path_params["output"]
             out, _, fmt = name.rpartition(".")
             if fmt not in ("png", "jpg") or not out:
-                return error(404, f"no view {mid}/{name}: ask for OUTPUT.png or OUTPUT.jpg")
+                return json_error(404, f"no view {mid}/{name}: ask for OUTPUT.png or OUTPUT.jpg")
             q = request.query_params
             try:
                 after = int(q.get("after", "-1"))
@@ -264,16 +257,16 @@ class GuiApp:
                 w = max(16, min(4096, int(q.get("w", self.max_width))))
                 h = max(16, min(4096, int(q.get("h", self.max_height))))
             except ValueError:
-                return error(400, "after, w and h must be integers and wait a number")
+                return json_error(400, "after, w and h must be integers and wait a number")
             mode = q.get("mode") or None
             if mode is not None and mode not in gui_render.KINDS:
-                return error(400, f"mode must be one of {', '.join(gui_render.KINDS)}")
+                return json_error(400, f"mode must be one of {', '.join(gui_render.KINDS)}")
             try:
                 v = await anyio.to_thread.run_sync(self.view, mid, out)
             except TapTimeout as exc:  # a module stuck in execute(): try again later
-                return error(503, str(exc))
+                return json_error(503, str(exc))
             except BVSError as exc:
-                return error(404, str(exc))
+                return json_error(404, str(exc))
             if after >= 0 and wait > 0 and v.tap.seq <= after:
                 await self._wait_newer(v, after, wait)
             if self._render_limiter is None:
@@ -289,10 +282,10 @@ class GuiApp:
         async def command(request: Request) -> Response:
             body = json_body(request)
             if not isinstance(body, dict) or not isinstance(body.get("command"), str):
-                return error(400, 'the body must be {"command": "a shell command line"}')
+                return json_error(400, 'the body must be {"command": "a shell command line"}')
             line = body["command"].strip()
             if len(line) > MAX_COMMAND:
-                return error(413, f"a command line is at most {MAX_COMMAND} characters")
+                return json_error(413, f"a command line is at most {MAX_COMMAND} characters")
             reply = await anyio.to_thread.run_sync(self.command, line)
             return JSONResponse(reply)
 
@@ -302,20 +295,11 @@ class GuiApp:
                                                                     1 / STATS_RATE)))
                 log_after = int(request.query_params.get("log", max(0, self.logs.last - 100)))
             except ValueError:
-                return error(400, "interval must be a number and log an integer")
+                return json_error(400, "interval must be a number and log an integer")
             return StreamingResponse(self._stream(interval, log_after),
                                      media_type="text/event-stream",
                                      headers={"Cache-Control": "no-store",
                                               "X-Accel-Buffering": "no"})
-
-        async def http_error(request: Request, exc: Exception) -> Response:
-            assert isinstance(exc, HTTPException)
-            msg = exc.detail
-            if exc.status_code == 404:
-                msg = f"no such page {request.url.path}"
-            elif exc.status_code == 405:
-                msg = f"cannot {request.method} {request.url.path}"
-            return JSONResponse({"error": msg}, exc.status_code, headers=exc.headers)
 
         routes = [Route("/", index), Route("/index.html", index),
                   Route("/static/gui/{name:path}", static),
@@ -402,15 +386,6 @@ def _graph_shape(system: BVS) -> tuple:
 
 def _event(name: str, data: Any) -> str:
     return f"event: {name}\ndata: {json.dumps(jsonable(data) if name == 'log' else data)}\n\n"
-
-
-def _file(path: Path) -> Response:
-    try:
-        data = path.read_bytes()
-    except OSError:
-        return JSONResponse({"error": f"cannot read {path.name}"}, 404)
-    return Response(data, media_type=_TYPES.get(path.suffix, "application/octet-stream"),
-                    headers={"Cache-Control": "no-store"})
 
 
 class GuiServer(WebServer):

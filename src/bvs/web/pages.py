@@ -1,6 +1,6 @@
 """What every page of :mod:`bvs.web` answers alike: files, static files and JSON errors.
 
-The label tool uses these; the GUI has its own copies still (to be moved onto these).
+The label tool and the live GUI both answer through these.
 """
 
 from __future__ import annotations
