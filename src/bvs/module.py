@@ -201,7 +201,8 @@ class Module:
             if key not in opts and key not in FRAMEWORK_OPTIONS:
                 self.log.warning("%s: unknown option %r in section [%s] for module %s (%s); "
                                  "known: %s%s", entry.where, key, self.section, self.id,
-                                 type(self).__name__, ", ".join(sorted(opts)),
+                                 type(self).__name__,
+                                 ", ".join(sorted((o.name for o in opts.values()), key=str.lower)),
                                  did_you_mean(key, [o.name for o in opts.values()]))
 
     def _section(self) -> Any:

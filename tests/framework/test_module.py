@@ -127,6 +127,14 @@ def test_unknown_option_key_warns(tmp_path, caplog):
     assert any("unknown option 'gian'" in m and "sys.conf:7" in m for m in msgs), msgs
 
 
+def test_unknown_option_warning_lists_the_declared_spellings(tmp_path, caplog):
+    with caplog.at_level(logging.WARNING):
+        s = system(tmp_path, "modules = t(Typed)\n[t]\ngian = 3\n")
+    s.quit()
+    [msg] = [r.getMessage() for r in caplog.records if "unknown option 'gian'" in r.getMessage()]
+    assert "known: frozen, gain, onError;" in msg, msg   # not the lower-cased lookup keys
+
+
 def test_option_conversion_error_names_file_line(tmp_path):
     with pytest.raises(ConfigError, match=r"sys\.conf:6: option t\.gain .*cannot convert "
                                           r"'fast' to float"):
