@@ -1,7 +1,9 @@
 """Issue 14: the figure 4.1 pipeline over pools, and reading / writing in threads.
 
 - ``examples/ground_detection_threaded.conf`` gives the single-pool example's outputs,
-  value for value, shifted by the pipeline delay, and writes the same video;
+  value for value, shifted by the pipeline delay, and writes the same video; so do other
+  pool layouts where the overlay image reaches the ground module rounds before its
+  disparity (GroundDetector matches them by capture stamp);
 - :class:`~bvs.capture.Prefetcher` and :class:`~bvs.capture.WriteBehind` keep the order,
   raise the thread's errors in the caller and count what was lost.
 """
@@ -59,36 +61,75 @@ def layout(tmp_path_factory):
 def _run(conf: Path, name: str) -> tuple[list[tuple[int, np.ndarray]], list[np.ndarray]]:
     """Step the example round by round; return (round, ground.out1) for every new value
     and the frames of the video it wrote (lossless FFV1, so comparable exactly)."""
+    seen, video, _ = _run_stamped(conf, name)
+    return [(r, v) for r, v, _ in seen], video
+
+
+def _run_stamped(conf: Path, name: str):
+    """:func:`_run`, with each out1 value's stamp, and the capture stamps of the frames
+    in the order captured and the ground module's count of unmatched overlays."""
     out = conf.parent.parent / "out" / f"{name}.avi"
     sets = [f"video_writer.videoFiles={out}", "video_writer.recordFOURCC=FFV1",
             "elas.disp_max=32"]
-    seen, version = [], 0
+    seen, version, captured, cap_version = [], 0, [], 0
     with bvs.BVS(config=str(conf), overrides=sets, log=False) as system:
-        ground = system.module("ground")
+        ground, cap = system.module("ground"), system.module("cap")
         for rnd in range(FRAMES + 8):
             if system.stopped:
                 break
             system.step(1)
+            if cap.out1.version != cap_version:
+                cap_version = cap.out1.version
+                captured.append(cap.out1.stamp)
             if ground.out1.version != version:
                 version = ground.out1.version
-                seen.append((rnd, ground.out1.value))
+                seen.append((rnd, ground.out1.value, ground.out1.stamp))
         assert system.stopped                  # end of data, drained
-    return seen, [fs.images[0] for fs in read_all(VideoSource([str(out)]))]
+        unmatched = ground.unmatched
+    video = [fs.images[0] for fs in read_all(VideoSource([str(out)]))]
+    return seen, video, (captured, unmatched)
+
+
+def _layout_conf(layout: Path, name: str, old: str, new: str) -> Path:
+    """The threaded example with the module line ``old`` replaced by ``new``."""
+    text = (layout / "examples" / "ground_detection_threaded.conf").read_text()
+    assert old in text
+    conf = layout / "examples" / f"{name}.conf"
+    conf.write_text(text.replace(old, new))
+    return conf
 
 
 def test_threaded_example_gives_the_single_pool_outputs_two_rounds_later(layout):
     single, single_video = _run(layout / "examples" / "ground_detection.conf", "single")
-    threaded, threaded_video = _run(layout / "examples" / "ground_detection_threaded.conf",
-                                    "threaded")
+    threaded, threaded_video, (captured, unmatched) = _run_stamped(
+        layout / "examples" / "ground_detection_threaded.conf", "threaded")
     assert [r for r, _ in single] == list(range(FRAMES))
-    # ground sits two pool boundaries behind the capture (cap | calib+elas | ground)
-    assert [r for r, _ in threaded] == [r + 2 for r in range(FRAMES)]
-    for (_, a), (_, b) in zip(single, threaded):
+    # ground sits two pool boundaries behind the capture (cap+calib | elas | ground)
+    assert [r for r, _, _ in threaded] == [r + 2 for r in range(FRAMES)]
+    for (_, a), (_, b, _) in zip(single, threaded):
         np.testing.assert_array_equal(a, b)
     assert len(single_video) == len(threaded_video) == FRAMES   # the drain writes them all
     for a, b in zip(single_video, threaded_video):
         np.testing.assert_array_equal(a, b)
     assert single[0][1].shape == (H, W, 3) and single[0][1].std() > 0
+    # the image reaches ground a round before its disparity and is matched by stamp
+    assert [s for _, _, s in threaded] == captured and unmatched == 0
+
+
+@pytest.mark.parametrize("name, old, new, delay", [
+    # rectification in a pool of its own: the image leads its disparity by a round
+    ("calib_own_pool", "modules += calib(", "modules += +calib(", 3),
+    # rectification in ELAS' pool (the earlier example): image and disparity in step
+    ("calib_with_elas", "modules += calib(", "modules += [stereo]calib(", 2),
+])
+def test_other_pool_layouts_give_the_single_pool_outputs(layout, name, old, new, delay):
+    single, _ = _run(layout / "examples" / "ground_detection.conf", "single_" + name)
+    got, video, (captured, unmatched) = _run_stamped(
+        _layout_conf(layout, name, old, new), name)
+    assert [r for r, _, _ in got] == [r + delay for r in range(FRAMES)]
+    for (_, a), (_, b, _) in zip(single, got):
+        np.testing.assert_array_equal(a, b)
+    assert [s for _, _, s in got] == captured and unmatched == 0 and len(video) == FRAMES
 
 
 def test_threaded_example_runs_headless(layout, monkeypatch):
@@ -107,7 +148,7 @@ def test_threaded_example_runs_headless(layout, monkeypatch):
 def test_threaded_example_pools(layout):
     conf = str(layout / "examples" / "ground_detection_threaded.conf")
     specs = {s.id: s.pool for s in specs_from_config(bvs.Config.from_file(conf))}
-    assert specs == {"cap": None, "calib": "stereo", "elas": "stereo", "ground": "ground",
+    assert specs == {"cap": None, "calib": None, "elas": "stereo", "ground": "ground",
                      "vid": "vid"}
 
 

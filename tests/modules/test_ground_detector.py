@@ -57,12 +57,76 @@ def test_ground_detector_threshold_options():
 def test_ground_detector_overlay_uses_the_image():
     d = ground_plane(pitch=0.45)
     g = GroundDetector("g")
-    feed(g, "in", d)
-    feed(g, "inImage", np.full(d.shape, 50, np.uint8))
+    feed(g, "in").send(d, stamp=7)
+    feed(g, "inImage").send(np.full(d.shape, 50, np.uint8), stamp=7)   # the same frame
     vis = listen(g, "out1")
     g.execute()
     out = vis.receive()
     assert out[-5, 5, 1] > 50 and out[-5, 5, 0] < 50   # green tint over the grey image
+    image = np.full(d.shape, 50, np.uint8)
+    r = ground.detect(d, g.blockSize, g.threshold, g.minValidFraction)
+    np.testing.assert_array_equal(out, ground.render(r, d, image))
+    assert g.unmatched == 0
+
+
+# -- the overlay image is the disparity's frame, matched by capture stamp (issue 14) ------
+
+def _grey(d, level):
+    return np.full(d.shape, level, np.uint8)
+
+
+@pytest.mark.parametrize("method", ["thesis", "vdisparity", "refined"])
+def test_an_image_of_another_stamp_is_never_drawn(method):
+    d = ground_plane(pitch=0.45)
+    g = GroundDetector("g", method=method)
+    g.setup()
+    feed(g, "in").send(d, stamp=1)
+    feed(g, "inImage").send(_grey(d, 50), stamp=2)           # a later frame's image
+    vis, mask = listen(g, "out1"), listen(g, "outMask")
+    assert g.execute() == bvs.Status.OK
+    out = vis.receive()
+    assert not (out == 50).all(axis=2).any()                  # no pixel of the grey image
+    assert not (out == (27, 142, 27)).all(axis=2).any()       # nor of it tinted green
+    no_image = GroundDetector("g2", method=method)
+    no_image.setup()
+    feed(no_image, "in").send(d, stamp=1)
+    ref = listen(no_image, "out1")
+    no_image.execute()
+    np.testing.assert_array_equal(out, ref.receive())        # the coloured disparity
+    assert g.unmatched == 1
+    # every output carries the disparity's stamp, not the newer image's
+    assert g.out1.stamp == g.outMask.stamp == 1 and mask.receive() is not None
+
+
+def test_an_image_that_arrives_rounds_early_waits_for_its_disparity():
+    """The threaded layout: images lead their disparities; each disparity is drawn on
+    its own frame's image, also when a frame's image never came."""
+    d = ground_plane(pitch=0.45)
+    g = GroundDetector("g")
+    disp, img = feed(g, "in"), feed(g, "inImage")
+    vis = listen(g, "out1")
+    r = ground.detect(d, g.blockSize, g.threshold, g.minValidFraction)
+
+    def drawn_on(level):
+        want = ground.render(r, d, None if level is None else _grey(d, level))
+        return np.array_equal(vis.receive(), want)
+
+    img.send(_grey(d, 10), stamp=100)
+    assert g.execute() == bvs.Status.NOINPUT                  # no disparity yet
+    img.send(_grey(d, 20), stamp=200)
+    disp.send(d, stamp=100)
+    g.execute()
+    assert drawn_on(10) and g.out1.stamp == 100
+    disp.send(d, stamp=200)                                   # no new image this round
+    g.execute()
+    assert drawn_on(20) and g.out1.stamp == 200
+    img.send(_grey(d, 40), stamp=400)
+    disp.send(d, stamp=300)                                   # its image was never sent
+    g.execute()
+    assert drawn_on(None) and g.unmatched == 1               # the coloured disparity
+    disp.send(d, stamp=400)
+    g.execute()
+    assert drawn_on(40) and g.out1.stamp == 400
 
 
 def test_flower_box_reader_standalone(dataset):

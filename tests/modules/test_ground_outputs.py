@@ -24,9 +24,9 @@ def _disparity():
 
 def _run(connected, d, image=None):
     g = GroundDetector("ground", blockSize=32, minValidFraction=0.5)
-    feed(g, "in", d)
+    feed(g, "in").send(d, stamp=1)
     if image is not None:
-        feed(g, "inImage", image)
+        feed(g, "inImage").send(image, stamp=1)     # the disparity's frame: drawn on
     ports = {name: listen(g, name) for name in connected}
     assert g.execute() == bvs.Status.OK
     return g, {name: port.receive() for name, port in ports.items()}
@@ -61,6 +61,8 @@ def test_connected_outputs_are_unchanged(connected):
     for name in connected:
         np.testing.assert_array_equal(some[name], every[name], err_msg=name)
     r = ground.detect(d, 32, np.pi / 8, 0.5)
+    if "out1" in connected:
+        np.testing.assert_array_equal(some["out1"], ground.render(r, d, image))
     if "outMask" in connected:
         np.testing.assert_array_equal(some["outMask"] > 0, r.mask)
     if "outScore" in connected:

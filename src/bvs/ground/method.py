@@ -99,16 +99,21 @@ def check_method(module: Any) -> Any:
     return det
 
 
-def execute_method(module: Any, disparity: np.ndarray) -> None:
+def execute_method(module: Any, disparity: np.ndarray, image: np.ndarray | None = None,
+                   stamp: int | None = None) -> None:
     """One frame of a registered detector on the GroundDetector's outputs (``outAngles``
-    is the thesis' only)."""
+    is the thesis' only).
+
+    ``image`` is the left image of the disparity's frame (the module matches it by
+    capture stamp), None for none; every output is sent with ``stamp``, the disparity's
+    (None: the framework's pass-on rule).
+    """
     if getattr(module, "_ground_method", None) != module.method:   # set up, or changed
         check_method(module)
-    image = module.inImage.peek() if module.inImage.connected else None
     mask, score, _ = run_method(module, disparity, image, module._ground_camera)
     if module.outMask.active:
-        module.outMask.send(mask.astype(np.uint8) * 255)
+        module.outMask.send(mask.astype(np.uint8) * 255, stamp=stamp)
     if module.outScore.active:
-        module.outScore.send(score.astype(np.float32, copy=False))
+        module.outScore.send(score.astype(np.float32, copy=False), stamp=stamp)
     if module.out1.active:
-        module.out1.send(render_mask(mask, disparity, image))
+        module.out1.send(render_mask(mask, disparity, image), stamp=stamp)

@@ -8,6 +8,13 @@ any detector of :mod:`bvs.ground.registry` (default ``thesis``); the others' par
 are the options ``<method><Param>`` (``refinedCell``, see :mod:`bvs.ground.method`).
 Each round only the outputs that something reads (a connected input or a
 :meth:`bvs.BVS.tap`, see ``Output.active``) are built; figure 4.1 reads ``out1`` alone.
+
+The overlay of ``out1`` is drawn on the ``inImage`` value whose capture stamp equals the
+disparity's (``Input.stamp``), never on another frame's image: the module keeps the last
+few images by stamp, so the image may arrive rounds before its disparity (rectification
+in another pool than ELAS, ``examples/ground_detection_threaded.conf``). Without a
+matching image the overlay is drawn on the coloured disparity. Every output carries the
+disparity's stamp.
 """
 
 from __future__ import annotations
@@ -18,6 +25,49 @@ import bvs
 from bvs import ground
 from bvs.ground import method as methods
 from bvs.parameters import attach
+
+#: Images kept for the stamp match: the image may lead its disparity by this many values.
+OVERLAY_IMAGES = 8
+
+
+class StampedImages:
+    """The last ``size`` images by capture stamp, for drawing each disparity on the image
+    of the same frame (an image that leads its disparity by a few rounds waits here).
+
+    Examples
+    --------
+    >>> b = StampedImages(size=2)
+    >>> b.add(10, "a"); b.add(20, "b"); b.add(30, "c")
+    >>> b.take(10) is None, b.take(20), b.take(25), sorted(b.images)
+    (True, 'b', None, [20, 30])
+    >>> b.take(30), sorted(b.images)
+    ('c', [30])
+    """
+
+    def __init__(self, size: int = OVERLAY_IMAGES) -> None:
+        self.size = size
+        self.images: dict[int, np.ndarray] = {}   # insertion (= arrival) order
+
+    def add(self, stamp: int, image: np.ndarray) -> None:
+        """Keep ``image`` under ``stamp``; the oldest goes beyond ``size``."""
+        self.images.pop(stamp, None)
+        self.images[stamp] = image
+        while len(self.images) > self.size:
+            del self.images[next(iter(self.images))]
+
+    def take(self, stamp: int | None) -> np.ndarray | None:
+        """The image of ``stamp`` (None when there is none); the images that arrived
+        before it are dropped, since their disparities are past."""
+        image = None if stamp is None else self.images.get(stamp)
+        if image is not None:
+            for old in list(self.images):
+                if old == stamp:
+                    break
+                del self.images[old]
+        return image
+
+    def clear(self) -> None:
+        self.images.clear()
 
 
 class GroundDetector(bvs.Module):
@@ -39,35 +89,57 @@ class GroundDetector(bvs.Module):
 
     def setup(self) -> None:
         methods.check_method(self)
+        self.images.clear()
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.result: ground.GroundResult | None = None
+        self.images = StampedImages()
+        self.unmatched = 0      # disparities drawn without their image (inImage connected)
 
     @property
     def threshold(self) -> float:
         """The threshold in use: ``maxDeviationDegrees`` when > 0, else ``maxDeviation``."""
         return ground.max_deviation(self.maxDeviation, self.maxDeviationDegrees)
 
+    def overlay_image(self, stamp: int | None) -> np.ndarray | None:
+        """The received ``inImage`` value of capture stamp ``stamp``, else None."""
+        if not self.inImage.connected:
+            return None
+        image = self.images.take(stamp)
+        if image is None:
+            self.unmatched += 1
+            if self.unmatched == 1:
+                self.log.warning("%s: no inImage value with the disparity's capture stamp; "
+                                 "out1 drawn on the coloured disparity", self.id)
+        return image
+
     def execute(self):
+        # images first: in a pipeline the image arrives before its disparity
+        image = self.inImage.receive() if self.inImage.connected else None
+        if image is not None:
+            self.images.add(self.inImage.stamp, image)
         d = self.inDisparity.receive()
         if d is None:
             return bvs.Status.NOINPUT
+        # every output carries the disparity's stamp (the pass-on rule would take the
+        # newest received this round, which may be a later frame's image)
+        stamp = self.inDisparity.stamp
         if self.method != "thesis":
-            methods.execute_method(self, d)
+            # some detectors read the image too: the same frame's, as for the overlay
+            methods.execute_method(self, d, self.overlay_image(stamp), stamp)
             return bvs.Status.OK
         r = ground.detect(d, self.blockSize, self.threshold, self.minValidFraction)
         self.result = r
         # only the outputs something reads are built (figure 4.1 reads out1 alone)
         if self.outMask.active:
-            self.outMask.send(r.mask.astype(np.uint8) * 255)
+            self.outMask.send(r.mask.astype(np.uint8) * 255, stamp=stamp)
         if self.outScore.active:
-            self.outScore.send(r.score.astype(np.float32, copy=False))
+            self.outScore.send(r.score.astype(np.float32, copy=False), stamp=stamp)
         if self.outAngles.active:
-            self.outAngles.send(r.theta)  # the result is frozen: no copy needed
+            self.outAngles.send(r.theta, stamp=stamp)  # the result is frozen: no copy
         if self.out1.active:
-            image = self.inImage.peek() if self.inImage.connected else None
-            self.out1.send(ground.render(r, d, image))
+            self.out1.send(ground.render(r, d, self.overlay_image(stamp)), stamp=stamp)
         return bvs.Status.OK
 
 
