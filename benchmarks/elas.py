@@ -320,14 +320,15 @@ NOTES = """Notes:
   by about +-0.1-0.2 under heavy load.
 - Goals of issue 14: ours / SGBM <= 0.80 on one thread and <= 0.55 on two free cores,
   on every pair; compare the ratio ranges above (the CPU-time column is the steadier
-  single-thread figure under load). Two free cores were not available on the shared
-  machine: "2 threads" ran beside other jobs.
+  single-thread figure under load). "2 threads" has two free cores only when the load
+  average above is low.
 - omp vs tbb: with GNU OpenMP two threads are much slower than one once another process
   takes CPU (static slices wait for the busy core); TBB's work stealing does not. TBB is
   the layer bvs.elas chooses (bvs.elas.threads).
 - The maps do not depend on the thread count or the threading layer (tests/elas).
-- Parity: a map that misses a limit is a strict xfail in tests/elas/test_parity.py with
-  its figures; the limits are not loosened (docs/elas.md: sim_corridor_39)."""
+- Parity: a map that misses a limit would be a strict xfail in tests/elas/test_parity.py
+  with its figures; the limits are not loosened. None misses since the support-search
+  rule of docs/elas.md's fourth pass."""
 
 
 def main() -> int:
