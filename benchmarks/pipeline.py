@@ -13,7 +13,11 @@ process, side by side:
 - GroundDetector with all outputs connected against out1 only (what figure 4.1 reads);
 - "+mem": the same configs with the capture replaced by the sample's frames decoded
   once and sent from memory, a camera without PNG decoding (optimistic: a real camera
-  still converts its frames, about 1-2 ms).
+  still converts its frames, about 1-2 ms);
+- "pipelined@stereo": the threaded example with rectification back in ELAS' pool (the
+  earlier layout, image and disparity in step) against the shipped one, rectification
+  beside the capture in the main pool (GroundDetector matches the overlay image, a round
+  ahead, by capture stamp).
 
 Per-module figures are the framework's statistics (``info.modules[id].total_ms /
 rounds``) over the measured rounds. The sample loops (``video.loop``), so the number
@@ -62,7 +66,8 @@ def _args(argv=None) -> argparse.Namespace:
                     help="rounds between two ELAS-alone samples")
     ap.add_argument("--only", default="",
                     help="comma-separated variants: single, single+io, pipelined-io, "
-                         "pipelined, single+mem, pipelined+mem")
+                         "pipelined, single+mem, pipelined+mem, pipelined@stereo, "
+                         "pipelined@stereo+mem")
     return ap.parse_args(argv)
 
 
@@ -202,9 +207,9 @@ def ground_outputs(maps: list, images: list) -> tuple[float, float]:
         for n in names:
             listen(g, n)
         times = []
-        for d, im in zip(maps, images):
-            img.send(im)
-            src.send(d)
+        for k, (d, im) in enumerate(zip(maps, images)):
+            img.send(im, stamp=k + 1)     # the disparity's frame: the overlay is drawn on it
+            src.send(d, stamp=k + 1)
             t0 = time.process_time()  # CPU time: steadier than the wall clock under load
             g.execute()
             times.append((time.process_time() - t0) * 1e3)
@@ -242,9 +247,11 @@ def main(argv=None) -> int:
             for sub in (False, True):
                 elas = elas_module(sub, a.elas_threads)
                 maps = elas_maps(elas, pairs)             # also compiles / loads the cache
-                for name, conf, io, mem in variants:
+                for name, conf, io, mem, layout in variants:
                     out = Path(tmp) / f"{name}-{int(sub)}.avi"
                     sets = overrides(data, out, n_frames, sub, io)
+                    if layout:
+                        conf = layout_config(conf, Path(tmp), name.split("+")[0], *layout)
                     if mem:
                         conf, extra = memory_config(conf, Path(tmp), data, min(n_frames, 12))
                         sets += extra
@@ -265,17 +272,35 @@ def main(argv=None) -> int:
     return 0
 
 
-VARIANTS = [  # name, config, read-ahead and writer threads, frames from memory
-    ("single", SINGLE, False, False),
-    ("single+io", SINGLE, True, False),
-    ("pipelined-io", THREADED, False, False),
-    ("pipelined", THREADED, True, False),
-    ("single+mem", SINGLE, True, True),
-    ("pipelined+mem", THREADED, True, True),
+#: The threaded example with rectification in ELAS' pool (the earlier layout).
+CALIB_AT_STEREO = ("modules += calib(", "modules += [stereo]calib(")
+
+VARIANTS = [  # name, config, read-ahead and writer threads, frames from memory, layout edit
+    ("single", SINGLE, False, False, None),
+    ("single+io", SINGLE, True, False, None),
+    ("pipelined-io", THREADED, False, False, None),
+    ("pipelined", THREADED, True, False, None),
+    ("pipelined@stereo", THREADED, True, False, CALIB_AT_STEREO),
+    ("single+mem", SINGLE, True, True, None),
+    ("pipelined+mem", THREADED, True, True, None),
+    ("pipelined@stereo+mem", THREADED, True, True, CALIB_AT_STEREO),
 ]
+
+
+def layout_config(conf: Path, tmp: Path, name: str, old: str, new: str) -> Path:
+    """``conf`` with the module line ``old`` replaced by ``new``, written under ``tmp``
+    (the ``examples`` paths are overridden, so the folder does not matter)."""
+    text = conf.read_text()
+    if old not in text:
+        raise SystemExit(f"{conf}: no {old!r} to replace for the {name} variant")
+    out = tmp / f"{name.replace('@', '-at-')}.conf"
+    out.write_text(text.replace(old, new))
+    return out
 
 #: A camera without decoding: the sample's frames decoded once, sent round after round.
 MEMORY_CAPTURE = '''
+import time
+
 import numpy as np
 
 import bvs
@@ -299,8 +324,9 @@ class MemoryCapture(bvs.Module):
     def execute(self):
         k = self.k % len(self.left)
         self.k += 1
-        self.out1.send(self.left[k])   # read-only after send: the same arrays every loop
-        self.out2.send(self.right[k])
+        stamp = time.time_ns()         # one capture stamp for the pair, as CaptureCV's
+        self.out1.send(self.left[k], stamp=stamp)   # read-only after send: reused arrays
+        self.out2.send(self.right[k], stamp=stamp)
 '''
 
 
