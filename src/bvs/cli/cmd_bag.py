@@ -6,11 +6,10 @@ import argparse
 import datetime
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from mcap.writer import CompressionType, Writer
-
-from ..record import Bag
+if TYPE_CHECKING:  # mcap and bvs.record are imported by the commands, not by the parser
+    from ..record import Bag
 
 
 def register(sub) -> None:
@@ -61,6 +60,8 @@ def _size(n: int) -> str:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from ..record import Bag
+
     with Bag(args.file) as bag:
         s = summary(bag)
     if args.json:
@@ -91,6 +92,10 @@ def recover(src: str | Path, out: str | Path) -> dict[str, Any]:
     Messages keep their bytes, times and sequence numbers; channels and schemas
     are copied.
     """
+    from mcap.writer import CompressionType, Writer
+
+    from ..record import Bag
+
     with Bag(src) as bag, open(out, "wb") as f:
         w = Writer(f, compression=CompressionType.ZSTD)
         w.start(profile="bvs", library="bvs bag recover")

@@ -4,6 +4,14 @@ from __future__ import annotations
 
 import argparse
 
+from .lazy import Choices, Help, HelpFormatter
+
+
+def _sources() -> tuple[str, ...]:
+    from ..eval.sources import sources  # the one list: stereo registry + dataset maps
+
+    return sources()
+
 
 def register(subparsers) -> None:
     # descriptions are not %-formatted by argparse (help strings are): single % here
@@ -31,13 +39,13 @@ def register(subparsers) -> None:
                          description="Report what a dataset holds and every problem `bvs "
                          "eval` would stop on: missing or unreadable (truncated) images, "
                          "left/right and label size mismatches, non-binary labels, a video "
-                         "list that is not UTF-8. Exit 0 when there are none, 1 otherwise.")
+                         "list that is not UTF-8. Exit 0 when there are none, 1 otherwise.",
+                         formatter_class=HelpFormatter)
     chk.add_argument("directory", metavar="DIR", help="dataset folder")
-    from ..eval.sources import sources  # the one list: stereo registry + dataset maps
-
-    chk.add_argument("--stereo", choices=sources(), default=None, metavar="SOURCE",
-                     help="also require what `bvs eval --stereo SOURCE` needs ("
-                     + ", ".join(sources()) + ")")
+    chk.add_argument("--stereo", choices=Choices(_sources), default=None, metavar="SOURCE",
+                     help=Help("also require what `bvs eval --stereo SOURCE` needs",
+                               lambda: "also require what `bvs eval --stereo SOURCE` needs ("
+                               + ", ".join(_sources()) + ")"))
     chk.add_argument("--video", dest="videos", action="append", default=None,
                      metavar="NAME", help="only this video (repeatable)")
     chk.add_argument("--json", action="store_true",

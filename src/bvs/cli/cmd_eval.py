@@ -7,6 +7,43 @@ import os
 
 from .common import positive_int
 from .jsonout import emit, stdout_to_stderr
+from .lazy import Choices, Help, HelpFormatter
+
+
+def _sources() -> tuple[str, ...]:
+    """``--stereo`` values (bvs.eval.sources imports the evaluation and the matchers)."""
+    from ..eval.sources import sources
+
+    return sources()
+
+
+def _stereo_help() -> str:
+    from ..stereo import registry
+
+    elas = registry.get("elas")
+    return (f"disparity source: a matcher ({', '.join(registry.names())}; ELAS with its "
+            f"default preset {elas.default_preset}, as bvs stereo and the StereoELAS "
+            "module), precomputed (meta/disparities) or gt (meta/gt_disparity); default elas")
+
+
+def _set_help() -> str:
+    from ..ground import PARAMETERS as GROUND
+    from ..stereo import registry
+
+    return ("a setting in the config syntax (repeatable): ground.NAME ("
+            + ", ".join(g.name for g in GROUND) + "; or the GroundDetector option "
+            "names), or the matcher's parameters: "
+            + ", ".join(f"{s}.NAME" for s in registry.sections())
+            + ", e.g. ground.block_size=16, elas.disp_max=128")
+
+
+def _detector_help() -> str:
+    from ..ground import registry
+
+    return (f"ground detector(s) of bvs.ground.registry ({', '.join(registry.names())}; "
+            "default thesis); several are evaluated on the same frames and disparities into "
+            "OUTDIR/NAME plus a comparison (see docs/ground.md); their parameters: --set "
+            "ground.NAME.PARAM=VALUE")
 
 
 def register(subparsers) -> None:
@@ -14,31 +51,20 @@ def register(subparsers) -> None:
         "eval", help="evaluate the accessible-section detection on a labelled dataset",
         description="Runs the ground detection on every labelled frame of DATASET (thesis "
         "layout, see `bvs dataset check`) and writes results.json, table.md, table.csv, "
-        "plots/roc_pr_grid.png and examples/ to OUTDIR.")
+        "plots/roc_pr_grid.png and examples/ to OUTDIR.", formatter_class=HelpFormatter)
     p.add_argument("dataset", metavar="DATASET",
                    help="dataset folder in the thesis layout (see docs/eval.md)")
-    from ..eval.sources import sources
-    from ..ground import PARAMETERS as GROUND
-    from ..stereo import registry
-
-    elas = registry.get("elas")
-    p.add_argument("--stereo", choices=sources(), default="elas", metavar="SOURCE",
-                   help=f"disparity source: a matcher ({', '.join(registry.names())}; ELAS "
-                   f"with its default preset {elas.default_preset}, as bvs stereo and the "
-                   "StereoELAS module), precomputed (meta/disparities) or gt "
-                   "(meta/gt_disparity); default elas")
+    # The matchers' and detectors' data is read when used or shown (see .lazy).
+    p.add_argument("--stereo", choices=Choices(_sources), default="elas", metavar="SOURCE",
+                   help=Help("disparity source: a matcher, precomputed or gt; default elas",
+                             _stereo_help))
     p.add_argument("--set", dest="assignments", action="append", default=[],
                    metavar="SECTION.NAME=VALUE",
-                   help="a setting in the config syntax (repeatable): ground.NAME ("
-                   + ", ".join(g.name for g in GROUND) + "; or the GroundDetector option "
-                   "names), or the matcher's parameters: "
-                   + ", ".join(f"{s}.NAME" for s in registry.sections())
-                   + ", e.g. ground.block_size=16, elas.disp_max=128")
+                   help=Help("a setting in the config syntax (repeatable): ground.NAME or "
+                             "the matcher's parameters", _set_help))
     p.add_argument("--detector", default="thesis", metavar="NAME[,NAME...]",
-                   help="ground detector(s) of bvs.ground.registry (thesis, vdisparity, "
-                   "ransac_plane, normals, refined; default thesis); several are evaluated "
-                   "on the same frames and disparities into OUTDIR/NAME plus a comparison "
-                   "(see docs/ground.md); their parameters: --set ground.NAME.PARAM=VALUE")
+                   help=Help("ground detector(s) of bvs.ground.registry; default thesis",
+                             _detector_help))
     p.add_argument("--workers", type=positive_int, default=max(1, min(4, os.cpu_count() or 1)),
                    help="processes of the local Dask cluster, 1: in this process "
                    "(default: min(4, CPUs))")

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..config import convert, parse_value
 from ..errors import BVSError, ConfigError
-from ..stereo import registry
+from .lazy import Choices, Help, HelpFormatter
 
 
 def _range(text: str) -> tuple[float, float]:
@@ -33,28 +33,52 @@ def _range(text: str) -> tuple[float, float]:
     return lo, hi
 
 
-def register(subparsers) -> None:
-    elas = registry.get("elas")
-    methods = "; ".join(f"{n}: {registry.get(n).doc}" for n in registry.names())
+def _registry():
+    from ..stereo import registry  # imports ELAS (numba): only when its data is used
+
+    return registry
+
+
+def _method_help() -> str:
+    registry = _registry()
+    return "matcher (default elas). " + "; ".join(f"{n}: {registry.get(n).doc}"
+                                                  for n in registry.names())
+
+
+def _preset_help() -> str:
+    elas = _registry().get("elas")
     presets = "; ".join(f"{k}: {v}" for k, v in elas.presets.items())
-    sections = ", ".join(f"{s}.NAME" for s in registry.sections())
+    return (f"ELAS parameter preset (default {elas.default_preset}, as the StereoELAS "
+            f"module and bvs eval). {presets}")
+
+
+def _set_help() -> str:
+    sections = ", ".join(f"{s}.NAME" for s in _registry().sections())
+    return (f"a matcher parameter ({sections}; repeatable), in the config syntax, e.g. "
+            "elas.disp_max=128 or sgbm.numDisparities=128")
+
+
+def register(subparsers) -> None:
+    # The registry's names, presets and sections are read when used (lazy.Choices) or
+    # shown (lazy.Help): building the parser imports no matcher.
     p = subparsers.add_parser(
         "stereo", help="disparity maps of a rectified stereo pair (ELAS, SGBM, BM)",
+        formatter_class=HelpFormatter,
         description="Computes the left (D1) and right (D2) disparity maps of a rectified "
         "pair and writes them to OUT: an .npz with float32 D1/D2 (invalid = -10) or a "
         "colour-mapped .png of D1 with a colour bar. Prints the matching time (the "
         "matcher alone, without reading and writing files).")
     p.add_argument("left", metavar="LEFT", help="left image file")
     p.add_argument("right", metavar="RIGHT", help="right image file")
-    p.add_argument("--method", choices=registry.names(), default="elas", metavar="METHOD",
-                   help=f"matcher (default elas). {methods}")
-    p.add_argument("--preset", choices=tuple(elas.presets), default=None,
-                   help=f"ELAS parameter preset (default {elas.default_preset}, as the "
-                   f"StereoELAS module and bvs eval). {presets}")
+    p.add_argument("--method", choices=Choices(lambda: _registry().names()), default="elas",
+                   metavar="METHOD", help=Help("matcher (default elas)", _method_help))
+    p.add_argument("--preset", choices=Choices(lambda: tuple(_registry().get("elas").presets)),
+                   default=None, metavar="PRESET",
+                   help=Help("ELAS parameter preset", _preset_help))
     p.add_argument("--set", dest="assignments", action="append", default=[],
                    metavar="SECTION.NAME=VALUE",
-                   help=f"a matcher parameter ({sections}; repeatable), in the config "
-                   "syntax, e.g. elas.disp_max=128 or sgbm.numDisparities=128")
+                   help=Help("a matcher parameter (repeatable), in the config syntax",
+                             _set_help))
     p.add_argument("--range", type=_range, default=None, metavar="LO,HI",
                    help="disparities mapped to the PNG's colour range (default: the valid "
                    "range of the map)")
@@ -85,7 +109,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from ..stereo import colour, search
 
-    method = registry.get(args.method)
+    method = _registry().get(args.method)
     out = args.out
     ext = os.path.splitext(out)[1].lower()
     if ext not in (".npz", ".png"):

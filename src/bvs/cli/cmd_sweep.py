@@ -7,20 +7,41 @@ import os
 
 from .common import positive_int
 from .jsonout import emit, stdout_to_stderr
+from .lazy import Choices, Help, HelpFormatter
+
+
+def _sources() -> tuple[str, ...]:
+    from ..eval.sources import sources
+
+    return sources()
+
+
+def _ranks() -> tuple[str, ...]:
+    from ..eval.metrics import METRIC_KEYS
+    from ..eval.sweep import RANK_ALIASES
+
+    return (*RANK_ALIASES, *METRIC_KEYS)
+
+
+def _rank_help() -> str:
+    from ..eval.metrics import METRIC_KEYS
+    from ..eval.sweep import RANK_ALIASES
+
+    return ("ranking figure, x̄ over videos: "
+            + ", ".join(f"{k} ({v})" for k, v in RANK_ALIASES.items())
+            + " or a results.json key (" + ", ".join(METRIC_KEYS) + "); default acc_fixed")
 
 
 def register(subparsers) -> None:
+    # The evaluation's sources and metrics are read when used or shown (see .lazy).
     p = subparsers.add_parser(
         "sweep", help="evaluate a ground detector over parameter grids (Dask)",
         description="Evaluates --detector at every combination of the --grid axes on every "
         "labelled frame of DATASET, on a local Dask cluster (--workers) or an existing one "
         "(--scheduler), and writes sweep.md/csv/json ranked by --rank and "
         "plots/sweep_PARAM.png to OUTDIR. Reruns and interrupted sweeps reuse the per-frame "
-        "cache (OUTDIR/cache, on a path every worker shares).")
+        "cache (OUTDIR/cache, on a path every worker shares).", formatter_class=HelpFormatter)
     p.add_argument("dataset", metavar="DATASET", help="dataset folder in the thesis layout")
-    from ..eval.metrics import METRIC_KEYS
-    from ..eval.sources import sources
-
     p.add_argument("--detector", default="thesis", metavar="NAME",
                    help="a detector of bvs.ground.registry (default thesis)")
     p.add_argument("--grid", dest="grids", action="append", default=[], required=True,
@@ -29,16 +50,11 @@ def register(subparsers) -> None:
                    "the matcher's elas.NAME etc., e.g. ground.thesis.block_size=16,32,64")
     p.add_argument("--set", dest="assignments", action="append", default=[],
                    metavar="SECTION.NAME=VALUE", help="a fixed setting (as bvs eval --set)")
-    p.add_argument("--stereo", choices=sources(), default="elas", metavar="SOURCE",
+    p.add_argument("--stereo", choices=Choices(_sources), default="elas", metavar="SOURCE",
                    help="disparity source, as bvs eval (default elas)")
-    from ..eval.sweep import RANK_ALIASES
-
     p.add_argument("--rank", "--metric", dest="metric", default="acc_fixed",
-                   choices=(*RANK_ALIASES, *METRIC_KEYS), metavar="METRIC",
-                   help="ranking figure, x̄ over videos: "
-                   + ", ".join(f"{k} ({v})" for k, v in RANK_ALIASES.items())
-                   + " or a results.json key (" + ", ".join(METRIC_KEYS) + "); "
-                   "default acc_fixed")
+                   choices=Choices(_ranks), metavar="METRIC",
+                   help=Help("ranking figure, x̄ over videos; default acc_fixed", _rank_help))
     p.add_argument("--workers", type=positive_int, default=max(1, min(4, os.cpu_count() or 1)),
                    help="processes of the local Dask cluster (default: min(4, CPUs))")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
