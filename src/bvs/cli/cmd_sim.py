@@ -54,7 +54,21 @@ def run(args) -> int:
                      seed=args.seed, raw=args.raw, supersample=args.supersample,
                      progress=not args.no_progress)
     print(f"wrote {len(names)} video(s) ({frames} frames each) to {args.outdir}")
+    _warn_unlabelled(videos, frames)
     return 0
+
+
+def _warn_unlabelled(videos: str, frames: str) -> None:
+    """A sample without a single labelled frame cannot be evaluated: say so now, not at
+    ``bvs eval``'s "no labels for video"."""
+    from ..sim import SCENES
+    from ..sim.writer import frame_counts, parse_videos
+
+    counts = frame_counts(parse_videos(videos), frames)
+    if not any(SCENES[name].guidance or n > 30 for name, n in counts.items()):
+        logging.getLogger("bvs.sim").warning(
+            "no frame is labelled (labels are written for frames 30, 35, ...), so `bvs eval` "
+            "cannot use this sample; render --frames 31 or more to evaluate it")
 
 
 def _announce(videos: str, frames: str, args: argparse.Namespace) -> None:
