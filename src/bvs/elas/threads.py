@@ -44,7 +44,10 @@ def _tbb_importable() -> bool:
 
 def _preload_tbb() -> bool:
     """Load libtbb from the environment's lib folder (pip's ``tbb`` wheel puts it there)."""
-    for base in {sys.prefix, sys.exec_prefix, sys.base_prefix}:
+    import site
+
+    bases = [sys.prefix, sys.exec_prefix, sys.base_prefix, getattr(site, "USER_BASE", None)]
+    for base in dict.fromkeys(b for b in bases if b):  # pip --user puts it in ~/.local/lib
         for name in ("libtbb.so.12", "libtbb.12.dylib", "tbb12.dll"):
             lib = Path(base) / ("Library/bin" if name.endswith(".dll") else "lib") / name
             if lib.exists():
