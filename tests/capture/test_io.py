@@ -162,6 +162,19 @@ def test_end_of_data_is_shutdown(tmp_path):
     cap.teardown()
 
 
+def test_end_of_data_names_the_frames_read(tmp_path, caplog):
+    for k in range(3):   # frames 0, 1, 2: the image source's counter is at 4 when it ends
+        cv2.imwrite(str(tmp_path / f"a_{k:05d}.png"), np.zeros((8, 8, 3), np.uint8))
+    cap = CaptureCV("cap", mode="image", imageFiles=[str(tmp_path / "a_{FRAME}.png")])
+    cap.setup()
+    with caplog.at_level(logging.INFO):
+        while cap.execute() != bvs.Status.SHUTDOWN:
+            pass
+    cap.teardown()
+    [msg] = [r.getMessage() for r in caplog.records if "end of data" in r.getMessage()]
+    assert msg == "end of data after 3 frame(s) (last frame 2)"
+
+
 def test_missing_files_are_errors_naming_the_path(tmp_path):
     cap = CaptureCV("cap", mode="image", imageFiles=[str(tmp_path / "nope_{FRAME}.png")],
                     counterStart=3)

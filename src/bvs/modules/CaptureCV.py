@@ -142,6 +142,8 @@ class CaptureCV(bvs.Module):
         self._drops_reported = 0
         self._drops_logged_at = 0.0
         self._ended = False
+        self._read_count = 0      # frame sets sent, and the counter of the last one
+        self._last_counter: int | None = None
 
     # -- lifecycle --------------------------------------------------------------
 
@@ -248,7 +250,10 @@ class CaptureCV(bvs.Module):
         self._report_drops()
         if fs is None:
             if not self._ended:  # once, not again in every round of the drain
-                self.log.info("end of data after frame %s", getattr(self.source, "counter", "?"))
+                # the source's own counter is already past the end (an image source skips
+                # ahead), so name what was actually read
+                last = "" if self._last_counter is None else f" (last frame {self._last_counter})"
+                self.log.info("end of data after %d frame(s)%s", self._read_count, last)
                 self._ended = True
             return bvs.Status.SHUTDOWN
         if not fs.complete:
@@ -258,6 +263,8 @@ class CaptureCV(bvs.Module):
         for i, img in enumerate(fs.images, start=1):
             self.outputs[f"out{i}"].send(img, stamp=stamp)
         self.outFrame.send(fs.counter, stamp=stamp)
+        self._read_count += 1
+        self._last_counter = fs.counter
         return bvs.Status.OK
 
     def _write(self) -> bvs.Status:
