@@ -25,7 +25,8 @@ import numpy as np
 from ..errors import BVSError
 from ..parameters import ParamSet
 from ..suggest import did_you_mean
-from . import matchers
+from .params import ALGORITHMS as OPENCV_ALGORITHMS
+from .params import PARAMETERS as OPENCV_PARAMETERS
 
 __all__ = ["Method", "get", "names", "opencv_names", "register", "sections"]
 
@@ -123,7 +124,7 @@ def get(name: str) -> Method:
 
 def opencv_names() -> tuple[str, ...]:
     """The OpenCV matchers (the StereoCV module's ``algorithm`` choices)."""
-    return tuple(n for n, m in _REGISTRY.items() if m.params is matchers.PARAMETERS)
+    return tuple(n for n, m in _REGISTRY.items() if m.params is OPENCV_PARAMETERS)
 
 
 def sections() -> dict[str, ParamSet]:
@@ -184,19 +185,30 @@ _OPENCV_DOCS = {
 }
 
 
+def _cuda_available() -> bool:
+    from . import matchers
+
+    return matchers.cuda_available()
+
+
 def _opencv(name: str) -> Method:
+    # The declarations come from .params; .matchers (OpenCV) is imported when matching.
     def pair(left, right, preset, params):
+        from . import matchers
+
         return matchers.match_pair(left, right, name, **params)
 
     def left_only(left, right, preset, params):
+        from . import matchers
+
         return matchers.match(left, right, name, **params)
 
-    available = matchers.cuda_available if name.startswith("cuda") else (lambda: True)
-    return Method(name, _OPENCV_DOCS[name], "sgbm", matchers.PARAMETERS, pair, left_only,
+    available = _cuda_available if name.startswith("cuda") else (lambda: True)
+    return Method(name, _OPENCV_DOCS[name], "sgbm", OPENCV_PARAMETERS, pair, left_only,
                   grey=name == "bm" or name.startswith("cuda"), packages=("bvs.stereo",),
                   available=available)
 
 
 _register_elas()
-for _name in matchers.ALGORITHMS:
+for _name in OPENCV_ALGORITHMS:
     register(_opencv(_name))
