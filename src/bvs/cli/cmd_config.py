@@ -6,8 +6,6 @@ from __future__ import annotations
 import json
 import sys
 
-from ..check import check_config
-from ..modulespec import specs_from_config
 from .common import add_config_arguments, load_config, split_bvs_options
 
 
@@ -30,6 +28,8 @@ def run(args) -> int:
         return _check(args)
     cfg = load_config(args)
     if args.modules:
+        from ..modulespec import specs_from_config
+
         specs = specs_from_config(cfg)
         if args.json:
             print(json.dumps([s.to_json() for s in specs], indent=2))
@@ -51,6 +51,8 @@ def _check(args) -> int:
         print("bvs config: error: no config file given (CONF or --bvs.config=FILE)",
               file=sys.stderr)
         return 2
+    from ..check import check_config
+
     overrides = [a for text in args.bvs_options for a in split_bvs_options(text)]
     problems = check_config(path, [*overrides, *args.overrides])
     if args.json:

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..config import Config
 from ..connector import type_name
-from ..loader import Loader
 from ..system_options import module_path
 from .jsonout import emit, stdout_to_stderr
+
+if TYPE_CHECKING:  # the loader is imported by the command, not by every bvs call's parser
+    from ..loader import Loader
 
 
 def register(sub) -> None:
@@ -24,6 +26,8 @@ def register(sub) -> None:
 
 
 def _loader(args: argparse.Namespace) -> Loader:
+    from ..loader import Loader
+
     dirs = list(args.module_path)
     if args.conf:  # each folder relative to the config file that names it
         dirs += module_path(Config.from_file(args.conf))

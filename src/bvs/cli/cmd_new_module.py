@@ -10,7 +10,6 @@ from importlib import resources
 from string import Template
 
 from ..errors import BVSError
-from ..loader import BUILTIN_PACKAGE
 
 
 def register(sub) -> None:
@@ -25,6 +24,8 @@ def register(sub) -> None:
 
 def builtin_libraries() -> list[str]:
     """The names of the built-in module libraries (``bvs/modules/<Name>.py``)."""
+    from ..loader import BUILTIN_PACKAGE
+
     pkg = importlib.import_module(BUILTIN_PACKAGE)
     return sorted(i.name for i in pkgutil.iter_modules(pkg.__path__) if not i.name.startswith("_"))
 

@@ -10,12 +10,12 @@ import argparse
 import signal
 import sys
 import traceback
+from typing import TYPE_CHECKING
 
-from ..check import check_config
-from ..errors import SetupError
-from ..framework import BVS
-from ..info import RunSummary
 from .common import add_config_arguments, load_config, non_negative_int
+
+if TYPE_CHECKING:  # the framework is imported by `run`, not by every bvs call's parser
+    from ..framework import BVS
 
 
 class _Terminated(BaseException):
@@ -61,6 +61,11 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from ..check import check_config
+    from ..errors import SetupError
+    from ..framework import BVS
+    from ..info import RunSummary
+
     cfg = load_config(args)
     # What `bvs config CONF --check` finds, before anything is set up: all errors at once.
     problems = check_config(cfg)
