@@ -387,6 +387,8 @@ def test_headless_gui_process_stops_cleanly(tmp_path, how):
             proc.kill()
     assert proc.returncode == 0, err
     assert "Traceback" not in err
+    summary = err.strip().splitlines()[-1]                 # the GUI's quit sums up as quit
+    assert summary.endswith("quit" if how == "quit" else f"stopped by {how}"), err
     assert _refused_soon(int(base.rsplit(":", 1)[1]), within=1)
 
 

@@ -155,6 +155,8 @@ def _headless(system: BVS, rounds: int | None, abandon: list[bool], args=None) -
     try:
         if shell is not None:
             run_until_quit(system, shell, rounds)  # a pause from the GUI keeps it alive
+            if shell.done and not system.stopped:
+                system.control.ended_by = "quit"  # the GUI's quit, not the pause it made
         else:
             system.run(rounds=rounds)
     finally:
