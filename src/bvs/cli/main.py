@@ -1,6 +1,12 @@
 """``bvs`` entry point. Each subcommand lives in ``bvs.cli.cmd_<name>`` and defines
 ``register(subparsers)``, which adds its parser and sets ``func`` to a callable
 ``func(args) -> int``.
+
+Every call builds every subcommand's parser, so a ``cmd_<name>`` module imports only
+light modules at its top: heavy packages (numba, OpenCV, matplotlib, Dask, the web
+server) and the registries that pull them in are imported in ``func``; choices and help
+texts derived from such a registry go through :mod:`bvs.cli.lazy` (read when used or
+shown). ``tests/cli/test_startup.py`` checks this.
 """
 
 from __future__ import annotations
