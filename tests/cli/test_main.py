@@ -19,3 +19,21 @@ def test_a_missing_subcommand_module_fails_loudly(monkeypatch):
     with pytest.raises(ImportError, match="subcommand 'nosuchcommand'.*bvs.cli.cmd_nosuchcommand "
                                           "is missing"):
         cli_main.build_parser()
+
+
+def test_a_reader_that_stops_reading_is_no_error():
+    """`bvs config CONF --json | head -1`: stdout closed early is not an error message."""
+    import os
+    import subprocess
+
+    from tests.support.cli import bvs_command
+
+    read, write = os.pipe()
+    os.close(read)   # the reader went away before bvs wrote a byte: every write is EPIPE
+    try:
+        proc = subprocess.run([*bvs_command(), "modules"], stdout=write,
+                              stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write)
+    assert "error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.returncode == 141, proc.stderr   # 128 + SIGPIPE, as a killed pipe writer

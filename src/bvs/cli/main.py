@@ -54,12 +54,28 @@ def main(argv: list[str] | None = None) -> int:
         bvslog.configure()  # every tool logs as the framework does: "[level|name] message"
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:  # the reader of stdout went away (`bvs ... | head`): not an error
+        _silence_stdout()
+        return 141  # 128 + SIGPIPE, what a pipe writer killed by the signal reports
     except (BVSError, OSError) as exc:  # user errors and unusable files/ports: one line
         print(f"bvs {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"bvs {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's final flush of what is still
+    buffered does not fail on the broken pipe again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # no real stdout (a test's capture): nothing to flush
+        pass
 
 
 if __name__ == "__main__":
