@@ -149,7 +149,15 @@ def test_load_unload_cycles_in_own_pools_do_not_grow_memory(tmp_path):
             grown = tracemalloc.get_traced_memory()[0] - base
         finally:
             tracemalloc.stop()
-        assert len(s.control._retired) <= 1
+        # A removed pool's thread ends on its own after its last barrier; how many are
+        # still ending at this moment depends on the scheduler. Each must end, and the
+        # next round must drop every one that has.
+        assert len(s.control._retired) < 50  # 5 000 if they were never dropped
+        for t in list(s.control._retired):
+            t.join(10)
+            assert not t.is_alive(), f"{t.name} did not end"
+        s.step()
+        assert s.control._retired == []
         assert not any(t.name.startswith("bvs-pool-m") for t in threading.enumerate())
         loggers = logging.Logger.manager.loggerDict
         assert not any(f"bvs.m{i}" in loggers for i in range(5100))
