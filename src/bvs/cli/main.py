@@ -65,7 +65,6 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-
 def _silence_stdout() -> None:
     """Point stdout at /dev/null, so that the interpreter's final flush of what is still
     buffered does not fail on the broken pipe again."""
