@@ -100,16 +100,20 @@ def unused_section_problems(cfg: Config, specs: Iterable[ModuleSpec]) -> list[Pr
     """A warning for every config section that neither a module nor the framework reads
     (a ``--set`` on an unknown section included)."""
     specs = list(specs)
-    read = dict.fromkeys(s.config.lower() for s in specs)
-    known = [*read, *FRAMEWORK_SECTIONS]
+    read = dict.fromkeys(s.config for s in specs)  # as the config spells them, for messages
+    known = [*(name.lower() for name in read), *FRAMEWORK_SECTIONS]
+    by_id = {s.id.lower(): s for s in specs}
     out: list[Problem] = []
     for section in cfg.sections():
         if section in known:
             continue
         first = next(iter(cfg.section(section).values()))
+        spec = by_id.get(section)  # a module id given where its section was meant
+        hint = (f"; module {spec.id!r} reads section [{spec.config}]" if spec is not None
+                else did_you_mean(section, read))
         out.append(_warning(
             f"{first.where}: section {section!r} is not used by any module; modules read: "
-            f"{', '.join(read) or 'none'}{did_you_mean(section, read)}"))
+            f"{', '.join(read) or 'none'}{hint}"))
     # [logger] keys name loggers: a module id, "bvs", or a framework logger (bvs.NAME).
     ids = [s.id for s in specs]
     framework = [n[4:] for n in logging.root.manager.loggerDict if n.startswith("bvs.")]

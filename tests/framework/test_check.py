@@ -71,6 +71,15 @@ def test_set_on_unknown_section_is_warned(tmp_path, caplog):
                      "src; did you mean 'src'?"]
 
 
+def test_set_on_a_module_id_names_the_section_it_reads(tmp_path, caplog):
+    with caplog.at_level(logging.WARNING), system(
+            tmp_path, "modules = s(Src.Feed)\n", overrides=["s.limit=3"]):
+        pass
+    found = [m for m in messages(caplog) if "not used by any module" in m]
+    assert found == ["--set s.limit=3: section 's' is not used by any module; modules read: "
+                     "Feed; module 's' reads section [Feed]"]
+
+
 def test_unknown_option_gets_a_suggestion(tmp_path, caplog):
     body = "modules = src(Src)\n[src]\nlimt = 2\n"
     with caplog.at_level(logging.WARNING), system(tmp_path, body):
