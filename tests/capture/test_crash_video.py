@@ -137,7 +137,8 @@ def test_segments_by_duration_and_the_idle_timer(tmp_path, caplog):
     assert len(read_numbers(tmp_path / "v.ffconcat")) == n + 1
     assert len(read_all(VideoSource([str(tmp_path / "v.ffconcat")]))) == n + 1  # CaptureCV
     assert [r.getMessage() for r in caplog.records] == [
-        f"wrote {n + 1} frames to {file} in 4 segment(s), listed in {tmp_path / 'v.ffconcat'}"]
+        f"wrote {n + 1} frames in 4 segment(s) (v_000.avi .. v_003.avi), listed in "
+        f"{tmp_path / 'v.ffconcat'}"]
     assert not os.path.exists(file)
 
 

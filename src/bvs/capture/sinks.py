@@ -275,9 +275,13 @@ class VideoSink:
                         self.log.info("wrote %d frames to %s", self.frames[i], self.files[i])
                 elif self.segments[i] and i not in self._reported:
                     self._reported.add(i)
-                    self.log.info("wrote %d frames to %s in %d segment(s), listed in %s",
-                                  self.frames[i], self.files[i], self.segments[i],
-                                  segment_playlist(self.files[i]))
+                    # name the files written: NAME.avi itself never exists
+                    n = self.segments[i]
+                    names = os.path.basename(segment_path(self.files[i], 0))
+                    if n > 1:
+                        names += f" .. {os.path.basename(segment_path(self.files[i], n - 1))}"
+                    self.log.info("wrote %d frames in %d segment(s) (%s), listed in %s",
+                                  self.frames[i], n, names, segment_playlist(self.files[i]))
 
 
 class ImageSink:
