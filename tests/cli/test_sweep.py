@@ -150,3 +150,18 @@ def test_sweep_killed_mid_way_resumes_to_the_same_table(tmp_path):
     assert not list((out / "cache").rglob(f"*{TMP_MARK}*"))     # the killed run's cleared
     assert main([*map(str, args), "--out", str(tmp_path / "fresh")]) == 0
     assert (out / "sweep.md").read_text() == (tmp_path / "fresh" / "sweep.md").read_text()
+
+
+def test_sweep_says_where_it_wrote(tmp_path, monkeypatch, capsys):
+    import bvs.eval.sweep as sweep_mod
+
+    monkeypatch.setattr(sweep_mod, "sweep", lambda *a, **k: {"failures": []})
+    monkeypatch.setattr(sweep_mod, "sweep_md", lambda res: "# table\n")
+    out = tmp_path / "s"
+    assert main(["sweep", str(tmp_path), "--detector", "thesis", "--grid",
+                 "ground.thesis.block_size=16,32", "--out", str(out)]) == 0
+    got = capsys.readouterr()
+    assert got.out == "# table\n"
+    assert got.err.strip().splitlines()[-1] == (
+        f"bvs sweep: sweep.md, sweep.csv and sweep.json in {out}/; a plot per parameter in "
+        f"{out}/plots")

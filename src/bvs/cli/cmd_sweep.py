@@ -70,6 +70,8 @@ def register(subparsers) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import sys
+
     from ..eval.aggregate import json_safe
     from ..eval.sweep import sweep, sweep_md
 
@@ -83,4 +85,7 @@ def _run(args: argparse.Namespace) -> int:
         emit(json_safe(res))
     else:
         print(sweep_md(res), end="")
+    out = os.path.join(args.out, "")
+    plots = "" if args.no_plots else f"; a plot per parameter in {os.path.join(out, 'plots')}"
+    print(f"bvs sweep: sweep.md, sweep.csv and sweep.json in {out}{plots}", file=sys.stderr)
     return 0 if not res["failures"] else 1
