@@ -37,3 +37,13 @@ def test_create_api(tmp_path):
         create("Printer", str(tmp_path))
     assert sorted(p.rsplit("/", 1)[-1] for p in create("Tally", str(tmp_path))) == [
         "Tally.conf", "Tally.py", "test_Tally.py"]
+
+
+def test_the_hint_runs_from_where_the_user_is(tmp_path, capsys, monkeypatch):
+    """The printed `bvs run DIR/NAME.conf` works as typed, from the current directory."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["new-module", "EdgeDetector", "--dir", "mymodules"]) == 0
+    hint = capsys.readouterr().out.strip().splitlines()[-1]
+    assert hint == ("try it: bvs run mymodules/EdgeDetector.conf; test it: "
+                    "python -m pytest mymodules/test_EdgeDetector.py")
+    assert main(["run", "mymodules/EdgeDetector.conf", "--no-shell", "--rounds", "2"]) == 0

@@ -69,5 +69,7 @@ def create(name: str, directory: str = ".", force: bool = False) -> list[str]:
 def run(args) -> int:
     for path in create(args.name, args.dir, args.force):
         print(f"wrote {path}")
-    print(f"try it: cd {args.dir} && bvs run {args.name}.conf")
+    # paths in a config resolve against its folder, so this runs from here as it stands
+    print(f"try it: bvs run {os.path.join(args.dir, args.name + '.conf')}; test it: "
+          f"python -m pytest {os.path.join(args.dir, 'test_' + args.name + '.py')}")
     return 0
