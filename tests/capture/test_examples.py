@@ -27,8 +27,8 @@ def example(folder: Path, name: str) -> str:
     return str(folder / name)
 
 
-def write_videos(paths, pairs):
-    sink = VideoSink([str(p) for p in paths], "FFV1", 10)
+def write_videos(paths, pairs, segment_duration=0.0):
+    sink = VideoSink([str(p) for p in paths], "FFV1", 10, segment_duration=segment_duration)
     sink.open()
     for a, b in pairs:
         sink.write(0, a)
@@ -94,7 +94,9 @@ def test_rectify_and_match_example(calibrated):
               render_view(tex, A, rig.K2, rig.D2, r2, t2, rig.size, rng=rng))
              for _ in range(3)]
     Path("recordings").mkdir()
-    write_videos(["recordings/left.avi", "recordings/right.avi"], pairs)
+    # as record_stereo.conf leaves them: segments and a playlist per camera
+    write_videos(["recordings/left.avi", "recordings/right.avi"], pairs, segment_duration=60)
+    assert Path("recordings/left.ffconcat").is_file()
     assert main(["run", example(Path.cwd(), "rectify_and_match.conf"), "--no-shell"]) == 0
     files = sorted(Path("disparities").glob("disp_*.tiff"))
     assert [f.name for f in files] == ["disp_00000.tiff", "disp_00001.tiff", "disp_00002.tiff"]
