@@ -8,7 +8,8 @@ process, side by side:
   (``examples/ground_detection_threaded.conf``), each with and without the capture's
   read-ahead and the writer's thread (``video.prefetch``, ``video_writer.writeQueue``),
   each with and without ELAS subsampling;
-- ELAS's own time on the same rectified frames, measured in the same run, alone in
+- ELAS's own time on the same rectified frames (the pair the pipeline's ELAS is about
+  to match, taken from its inputs between rounds), measured in the same run, alone in
   the main thread (the floor of the pipelined period: issue 14 asks period <= 1.10 x);
 - GroundDetector with all outputs connected against out1 only (what figure 4.1 reads);
 - "+mem": the same configs with the capture replaced by the sample's frames decoded
@@ -119,9 +120,10 @@ def run_variant(conf: Path, sets: list[str], rounds: int, warmup: int, elas=None
     statistics) and CPU ms per round (process, and per Python thread) over ``rounds``.
 
     With ``elas`` (a StereoELAS module) and ``pairs``, every ``chunk`` rounds the paused
-    system waits while ELAS matches one of the pairs alone in this thread, so ELAS's own
-    time is sampled at the same moments as the period: under a drifting load (a shared
-    machine) the ratio of the two stays meaningful.
+    system waits while ELAS matches the pair on the pipeline's ELAS inputs (the frames
+    being processed; ``pairs`` when it has none) alone in this thread, so ELAS's own
+    time is sampled on the same frames and at the same moments as the period: under a
+    drifting load (a shared machine) the ratio of the two stays meaningful.
     """
     import bvs
 
@@ -140,7 +142,10 @@ def run_variant(conf: Path, sets: list[str], rounds: int, warmup: int, elas=None
             wall += dt * n
             done += n
             if elas is not None:
-                left, right = pairs[(done // chunk) % len(pairs)]
+                piped = system.module("elas")
+                left, right = piped.inL.peek(), piped.inR.peek()   # read-only: safe to share
+                if left is None or right is None:
+                    left, right = pairs[(done // chunk) % len(pairs)]
                 th0, c0, t0 = _thread_cpu(), time.process_time(), time.perf_counter()
                 elas.compute(left, right, want_right=False)
                 own = (time.perf_counter() - t0) * 1e3
@@ -352,8 +357,9 @@ def memory_config(conf: Path, tmp: Path, data: Path, n: int) -> tuple[Path, list
 def _table(samples: dict, names: list[str]) -> None:
     med = statistics.median
     print()
-    print("Medians over the repeats. ELAS alone: one pair matched alone (paused system)")
-    print("after every few rounds; ratio: median of period / ELAS alone over those samples.")
+    print("Medians over the repeats. ELAS alone: the pair on the pipeline's ELAS inputs")
+    print("matched alone (paused system) after every few rounds; ratio: median of period /")
+    print("ELAS alone over those samples.")
     print()
     print("| variant | subsampling | period ms | fps | ELAS alone ms | ratio | "
           + " | ".join(f"{m} ms" for m in MODULES) + " |")
