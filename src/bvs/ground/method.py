@@ -10,11 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
-import cv2
 import numpy as np
 
 from . import registry
-from .visualise import colour_disparity
+from .visualise import tint_mask
 
 __all__ = ["check_method", "execute_method", "method_options", "option_name", "render_mask",
            "run_method"]
@@ -47,18 +46,7 @@ def method_options(option_type: Any) -> dict[str, Any]:
 def render_mask(mask: np.ndarray, disparity: np.ndarray | None = None,
                 image: np.ndarray | None = None, alpha: float = 0.45) -> np.ndarray:
     """BGR overlay: ``mask`` tinted green over the image (or the coloured disparity)."""
-    h, w = mask.shape
-    if image is not None:
-        base = image if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
-        if base.shape[:2] != (h, w):
-            base = cv2.resize(base, (w, h), interpolation=cv2.INTER_AREA)
-    elif disparity is not None:
-        base = colour_disparity(disparity)
-    else:
-        base = np.zeros((h, w, 3), np.uint8)
-    out = base.astype(np.float32)
-    out[mask] = out[mask] * (1 - alpha) + np.array((0, 255, 0), np.float32) * alpha
-    return out.astype(np.uint8)
+    return tint_mask(mask, disparity, image, alpha)
 
 
 def run_method(module: Any, disparity: np.ndarray, image: np.ndarray | None,

@@ -62,6 +62,30 @@ def _to_bgr(image: np.ndarray) -> np.ndarray:
     return img.copy()
 
 
+def tint_mask(mask: np.ndarray, disparity: np.ndarray | None = None,
+              image: np.ndarray | None = None, alpha: float = 0.45) -> np.ndarray:
+    """BGR picture: ``mask`` tinted green over the image (resized to the mask), else over
+    the coloured disparity, else over black.
+
+    Examples
+    --------
+    >>> tint_mask(np.array([[True, False]]))[0].tolist()
+    [[0, 114, 0], [0, 0, 0]]
+    """
+    h, w = mask.shape
+    if image is not None:
+        base = _to_bgr(image)
+        if base.shape[:2] != (h, w):
+            base = cv2.resize(base, (w, h), interpolation=cv2.INTER_AREA)
+    elif disparity is not None:
+        base = colour_disparity(disparity)
+    else:
+        base = np.zeros((h, w, 3), np.uint8)
+    out = base.astype(np.float32)
+    out[mask] = out[mask] * (1 - alpha) + np.array((0, 255, 0), np.float32) * alpha
+    return out.astype(np.uint8)
+
+
 def render(result: GroundResult, disparity: np.ndarray | None = None,
            image: np.ndarray | None = None, alpha: float = 0.45, grid: bool = True
            ) -> np.ndarray:
@@ -82,18 +106,7 @@ def render(result: GroundResult, disparity: np.ndarray | None = None,
         Draw the block grid.
     """
     h, w = result.shape
-    if image is not None:
-        base = _to_bgr(image)
-        if base.shape[:2] != (h, w):
-            base = cv2.resize(base, (w, h), interpolation=cv2.INTER_AREA)
-    elif disparity is not None:
-        base = colour_disparity(disparity)
-    else:
-        base = np.zeros((h, w, 3), np.uint8)
-    out = base.astype(np.float32)
-    mask = result.mask
-    out[mask] = out[mask] * (1 - alpha) + np.array((0, 255, 0), np.float32) * alpha
-    out = out.astype(np.uint8)
+    out = tint_mask(result.mask, disparity, image, alpha)
     if grid:
         b = result.block_size
         colour = (128, 128, 128)
