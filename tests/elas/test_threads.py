@@ -28,42 +28,36 @@ def _pair():
     return np.ascontiguousarray(np.roll(right, 5, axis=1)), right
 
 
-def test_layer_is_tbb_when_installed():
+def _layer_after_a_match(env: dict[str, str]) -> str:
+    """numba's threading layer in a fresh process after one ELAS match under ``env``."""
+    code = ("import numpy as np, numba; from bvs import elas; "
+            "r = np.random.default_rng(0).integers(0, 256, (40, 60), dtype=np.uint8); "
+            "elas.match(np.roll(r, 3, 1), r, disp_max=8); print(numba.threading_layer())")
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, check=True, timeout=300).stdout.strip()
+
+
+def _need_tbb() -> None:
     try:  # the pip package has no Python module, only the library under sys.prefix/lib
         importlib.metadata.distribution("tbb")
     except importlib.metadata.PackageNotFoundError:
         pytest.skip("the tbb package is not installed")
+
+
+def test_layer_is_tbb_when_installed():
+    _need_tbb()
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_THREADING_LAYER"}
-    code = ("import numpy as np, numba; from bvs import elas; "
-            "r = np.random.default_rng(0).integers(0, 256, (40, 60), dtype=np.uint8); "
-            "elas.match(np.roll(r, 3, 1), r, disp_max=8); print(numba.threading_layer())")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True, timeout=300).stdout
-    assert out.strip() == "tbb"
+    assert _layer_after_a_match(env) == "tbb"
 
 
 def test_tbb_chosen_by_the_user_is_loadable():
-    try:
-        importlib.metadata.distribution("tbb")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("the tbb package is not installed")
-    env = {**os.environ, "NUMBA_THREADING_LAYER": "tbb"}
-    code = ("import numpy as np, numba; from bvs import elas; "
-            "r = np.random.default_rng(0).integers(0, 256, (40, 60), dtype=np.uint8); "
-            "elas.match(np.roll(r, 3, 1), r, disp_max=8); print(numba.threading_layer())")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True, timeout=300).stdout
-    assert out.strip() == "tbb"
+    _need_tbb()
+    assert _layer_after_a_match({**os.environ, "NUMBA_THREADING_LAYER": "tbb"}) == "tbb"
 
 
 def test_users_layer_choice_wins():
     env = {**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}
-    code = ("import numpy as np, numba; from bvs import elas; "
-            "r = np.random.default_rng(0).integers(0, 256, (40, 60), dtype=np.uint8); "
-            "elas.match(np.roll(r, 3, 1), r, disp_max=8); print(numba.threading_layer())")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True, timeout=300).stdout
-    assert out.strip() == "workqueue"
+    assert _layer_after_a_match(env) == "workqueue"
 
 
 def test_resolve_uses_free_cores_and_clamps(monkeypatch):
