@@ -71,13 +71,18 @@ def test_connected_outputs_are_unchanged(connected):
         np.testing.assert_array_equal(some["outAngles"], r.theta)
 
 
-def test_in_a_system_only_the_read_output_is_built(tmp_path):
-    (tmp_path / "Disparity.py").write_text(
+def _write_disparity_source(folder):
+    """A module library ``Disparity`` sending the same analytic ground plane every round."""
+    (folder / "Disparity.py").write_text(
         "import bvs\nimport numpy as np\nfrom bvs.testing.scenes import ground_plane\n\n"
         "class Disparity(bvs.Module):\n"
         "    out = bvs.Output(np.ndarray)\n"
         "    def execute(self):\n"
         "        self.out.send(ground_plane(pitch=0.45))\n")
+
+
+def test_in_a_system_only_the_read_output_is_built(tmp_path):
+    _write_disparity_source(tmp_path)
     (tmp_path / "Sink.py").write_text(
         "import bvs\nimport numpy as np\n\n"
         "class Sink(bvs.Module):\n"
@@ -101,12 +106,7 @@ def test_in_a_system_only_the_read_output_is_built(tmp_path):
 
 def test_a_tap_makes_an_output_built(tmp_path):
     """An observer outside the rounds (the GUI's viewports) counts as a reader."""
-    (tmp_path / "Disparity.py").write_text(
-        "import bvs\nimport numpy as np\nfrom bvs.testing.scenes import ground_plane\n\n"
-        "class Disparity(bvs.Module):\n"
-        "    out = bvs.Output(np.ndarray)\n"
-        "    def execute(self):\n"
-        "        self.out.send(ground_plane(pitch=0.45))\n")
+    _write_disparity_source(tmp_path)
     conf = tmp_path / "g.conf"
     conf.write_text("[bvs]\nmodulePath = .\nlogStatistics = off\n"
                     "modules = disp(Disparity)\nmodules += ground(GroundDetector).in(disp.out)\n")
