@@ -5,8 +5,10 @@ and the `bvs run --gui` / shell `gui` entry points."""
 from __future__ import annotations
 
 import json
+import os
 import re
 import socket
+import sys
 import threading
 import time
 
@@ -154,6 +156,62 @@ def test_rendering_image_disparity_mask_and_text(tmp_path):
             assert "'round': 1" in httpx.URL("?q=" + r.headers["x-bvs-text"]).params["q"]
         finally:
             srv.shutdown()
+
+
+def test_a_value_is_rendered_once_per_size_and_encoded_once_per_format(tmp_path, monkeypatch):
+    from bvs.web import gui, gui_render
+
+    calls = {"render": 0, "encode": 0}
+    render, encode = gui_render.render, gui_render.encode
+
+    def counting_render(*a, **k):
+        calls["render"] += 1
+        return render(*a, **k)
+
+    def counting_encode(*a, **k):
+        calls["encode"] += 1
+        return encode(*a, **k)
+
+    monkeypatch.setattr(gui_render, "render", counting_render)
+    monkeypatch.setattr(gui_render, "encode", counting_encode)
+    with pictures(tmp_path) as s:
+        app = gui.GuiApp(s, fps=1e9)       # no frame-rate limit: only the caching counts
+        try:
+            v = app.view("p", "outDisp")
+            s.step()
+            first = app.frame(v, "jpg", None, 64, 48)
+            assert app.frame(v, "jpg", None, 64, 48) == first     # same frame asked twice
+            assert calls == {"render": 1, "encode": 1}
+            png = app.frame(v, "png", None, 64, 48)               # other format: encoded,
+            assert calls == {"render": 1, "encode": 2}            # not rendered again
+            assert png[1]["X-BVS-Seq"] == first[1]["X-BVS-Seq"]
+            app.frame(v, "jpg", None, 32, 24)                     # other size: rendered
+            assert calls == {"render": 2, "encode": 3}
+            s.step()                                              # a newer value: both
+            newer = app.frame(v, "jpg", None, 64, 48)
+            assert calls == {"render": 3, "encode": 4}
+            assert int(newer[1]["X-BVS-Seq"]) > int(first[1]["X-BVS-Seq"])
+        finally:
+            app.close()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="per-thread nice: Linux")
+def test_server_threads_lower_only_their_own_priority():
+    from bvs.web.gui import SERVER_NICE, lower_thread_priority
+
+    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    seen = []
+
+    def worker():
+        lower_thread_priority()
+        lower_thread_priority()                   # once per thread: no further step
+        seen.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id()))
+
+    t = threading.Thread(target=worker)
+    t.start()
+    t.join(10)
+    assert seen == [max(mine, SERVER_NICE)]
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine
 
 
 def test_a_view_changes_between_rounds_and_waits_for_the_next_value(tmp_path):

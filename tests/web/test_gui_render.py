@@ -13,6 +13,7 @@ from bvs.web.gui_render import (
     encode,
     is_mask,
     render,
+    turbo,
     valid_pixels,
 )
 
@@ -98,3 +99,21 @@ def test_encode_png_keeps_alpha_and_jpeg_drops_it():
     assert png.shape == (4, 4, 4) and (png == rgba).all()
     jpg = cv2.imdecode(np.frombuffer(encode(rgba, "jpg"), np.uint8), cv2.IMREAD_UNCHANGED)
     assert jpg.shape == (4, 4, 3) and abs(int(jpg[..., 1].mean()) - 200) < 8
+
+
+def test_turbo_lut_gives_opencvs_colours():
+    ramp = np.tile(np.arange(256, dtype=np.uint8), (3, 1))
+    np.testing.assert_array_equal(turbo(ramp), cv2.applyColorMap(ramp, cv2.COLORMAP_TURBO))
+
+
+def test_a_downscaled_int_map_renders_as_its_float32_copy():
+    a = np.arange(300 * 401, dtype=np.int32).reshape(300, 401) % 97 - 3
+    i, f = render(a, 120, 90), render(a.astype(np.float32), 120, 90)
+    assert i.range == f.range and i.image.shape == (90 + BAR_HEIGHT, 120, 3)
+    np.testing.assert_array_equal(i.image[:90], f.image[:90])   # same pixels picked
+
+
+def test_png_is_lossless():
+    img = np.random.default_rng(0).integers(0, 256, (33, 47, 4), dtype=np.uint8)
+    np.testing.assert_array_equal(cv2.imdecode(np.frombuffer(encode(img, "png"), np.uint8),
+                                               cv2.IMREAD_UNCHANGED), img)

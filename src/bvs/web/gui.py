@@ -31,6 +31,8 @@ import collections
 import itertools
 import json
 import logging
+import os
+import sys
 import threading
 import time
 import urllib.parse
@@ -69,6 +71,26 @@ IDLE_VIEW_S = 10.0
 RENDER_THREADS = 2
 MAX_WAIT_S = 10.0
 MAX_COMMAND = 10_000
+#: Niceness of the server's threads (Linux): on a busy machine the rounds (ELAS' workers
+#: included) get the CPU first, the viewports what is left.
+SERVER_NICE = 10
+_niced = threading.local()
+
+
+def lower_thread_priority(nice: int = SERVER_NICE) -> None:
+    """Make the calling thread (only it; Linux) ``nice`` steps less urgent, once per thread.
+
+    Elsewhere, and where the OS refuses, nothing happens."""
+    if getattr(_niced, "done", False):
+        return
+    _niced.done = True
+    if not sys.platform.startswith("linux") or nice <= 0:
+        return  # elsewhere PRIO_PROCESS with a thread id would not mean the thread
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, max(os.getpriority(os.PRIO_PROCESS, tid), nice))
+    except OSError:  # a sandbox may refuse; the GUI works all the same
+        pass
 
 
 def gui_line(server: WebServer) -> str:
@@ -107,7 +129,10 @@ class _View:
     def __init__(self, tap: Tap) -> None:
         self.tap = tap
         self.used = time.monotonic()
+        #: (fmt, mode, w, h) -> (seq, time, encoded bytes, headers): the last frame encoded
         self.frames: dict[tuple, tuple[int, float, bytes, dict[str, str]]] = {}
+        #: (mode, w, h) -> (seq, Rendered): a PNG and a JPEG of one value render it once
+        self.rendered: dict[tuple, tuple[int, gui_render.Rendered]] = {}
         self.lock = threading.Lock()
         #: (sequence number awaited past, future) of requests waiting for a newer value;
         #: touched only in the server's event loop.
@@ -194,7 +219,8 @@ class GuiApp:
     def frame(self, v: _View, fmt: str, mode: str | None, w: int, h: int) -> \
             tuple[bytes, dict[str, str]] | None:
         """The encoded newest value of a view (None: no value yet); at most ``fps`` renders
-        a second per format and size, the newest frame only."""
+        a second per format and size, the newest frame only. A value is rendered once per
+        mode and size and encoded once per format too, however many viewports ask."""
         smp = v.tap.sample()
         if smp is None:
             return None
@@ -204,7 +230,12 @@ class GuiApp:
             now = time.monotonic()
             if cached is not None and (cached[0] == smp.seq or now - cached[1] < 1 / self.fps):
                 return cached[2], cached[3]
-            r = gui_render.render(smp.value, w, h, mode)
+            done = v.rendered.get((mode, w, h))
+            if done is not None and done[0] == smp.seq:
+                r = done[1]
+            else:
+                r = gui_render.render(smp.value, w, h, mode)
+                v.rendered[(mode, w, h)] = (smp.seq, r)
             data = gui_render.encode(r.image, fmt)
             headers = {"X-BVS-Round": str(smp.round), "X-BVS-Seq": str(smp.seq),
                        "X-BVS-Stamp": "" if smp.stamp is None else str(smp.stamp),
@@ -215,6 +246,11 @@ class GuiApp:
                        "X-BVS-Rendered": str(time.time_ns())}
             v.frames[key] = (smp.seq, now, data, headers)
             return data, headers
+
+    def _frame_niced(self, v: _View, fmt: str, mode: str | None, w: int, h: int) -> \
+            tuple[bytes, dict[str, str]] | None:
+        lower_thread_priority()  # a server worker thread: the rounds come first
+        return self.frame(v, fmt, mode, w, h)
 
     # -- commands -------------------------------------------------------------------------
 
@@ -271,7 +307,8 @@ class GuiApp:
                 await self._wait_newer(v, after, wait)
             if self._render_limiter is None:
                 self._render_limiter = anyio.CapacityLimiter(RENDER_THREADS)
-            got = await anyio.to_thread.run_sync(self.frame, v, fmt, mode, w, h,
+            lower_thread_priority()  # the event loop's thread
+            got = await anyio.to_thread.run_sync(self._frame_niced, v, fmt, mode, w, h,
                                                  limiter=self._render_limiter)
             if got is None:
                 return Response(status_code=204, headers={"Cache-Control": "no-store"})

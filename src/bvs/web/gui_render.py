@@ -115,33 +115,61 @@ def checkerboard(h: int, w: int, cell: int = 6) -> np.ndarray:
     return board
 
 
+@functools.lru_cache(maxsize=1)
+def _turbo_luts() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The B, G and R 256-entry tables of OpenCV's turbo map (cv2.LUT per channel and a
+    merge cost a third of applyColorMap; the colours are the same)."""
+    bgr = cv2.applyColorMap(np.arange(256, dtype=np.uint8)[:, None], cv2.COLORMAP_TURBO)
+    return tuple(np.ascontiguousarray(bgr[:, 0, c]) for c in range(3))
+
+
+def turbo(norm: np.ndarray) -> np.ndarray:
+    """``cv2.applyColorMap(norm, cv2.COLORMAP_TURBO)`` of a 2-D uint8 array, cheaper."""
+    return cv2.merge([cv2.LUT(norm, lut) for lut in _turbo_luts()])
+
+
 def colormap(a: np.ndarray, max_w: int, max_h: int) -> Rendered:
     """A numeric 2-D array colour-mapped over its valid range, with a colour bar."""
-    src = a if a.dtype == np.float32 else a.astype(np.float32)
-    small = _resize(src, _scale(a.shape, max_w, max_h), nearest=True)
+    # scale down first (nearest, on the raw values), so that everything after it touches
+    # only the viewport's pixels
+    if a.dtype == np.float32:
+        small = _resize(a, _scale(a.shape, max_w, max_h), nearest=True)
+    else:
+        w, h = _scale(a.shape, max_w, max_h)
+        rows = (np.arange(h) * (a.shape[0] / h)).astype(np.intp)
+        cols = (np.arange(w) * (a.shape[1] / w)).astype(np.intp)
+        small = a[rows[:, None], cols[None, :]].astype(np.float32)
     valid = valid_pixels(small)
     h, w = small.shape
-    all_valid = bool(valid.all())
-    where = True if all_valid else valid
-    if all_valid or valid.any():
-        lo = float(np.min(small, where=where, initial=np.inf))
-        hi = float(np.max(small, where=where, initial=-np.inf))
+    valid_u8 = valid.view(np.uint8)
+    n_valid = cv2.countNonZero(valid_u8)
+    all_valid = n_valid == valid.size
+    if n_valid:   # cv2.minMaxLoc: one pass, no temporaries, GIL released
+        lo, hi, _, _ = cv2.minMaxLoc(small, None if all_valid else valid_u8)
+        lo, hi = float(lo), float(hi)
     else:
         lo = hi = 0.0
     span = hi - lo if hi > lo else 1.0
     # (v - lo) * 255 / span, saturated to uint8 in OpenCV (no Python-side temporaries)
     norm = cv2.convertScaleAbs(small, alpha=255.0 / span, beta=-lo * 255.0 / span)
-    img = cv2.applyColorMap(norm, cv2.COLORMAP_TURBO)
+    img = turbo(norm)
     if not all_valid:
-        cv2.copyTo(checkerboard(h, w), (~valid).view(np.uint8), img)   # GIL released
-    bar = _colour_bar(w, lo, hi, float(valid.mean()) if valid.size else 0.0)
+        cv2.copyTo(checkerboard(h, w), cv2.bitwise_not(valid_u8) & 1, img)   # GIL released
+    bar = _colour_bar(w, lo, hi, n_valid / valid.size if valid.size else 0.0)
     return Rendered("colormap", np.vstack([img, bar]), describe(a), (lo, hi), a.shape)
+
+
+@functools.lru_cache(maxsize=16)
+def _bar_ramp(w: int) -> np.ndarray:
+    ramp = np.linspace(0, 255, w).astype(np.uint8)[None, :]
+    out = cv2.applyColorMap(np.repeat(ramp, 8, axis=0), cv2.COLORMAP_TURBO)
+    out.flags.writeable = False
+    return out
 
 
 def _colour_bar(w: int, lo: float, hi: float, valid_fraction: float) -> np.ndarray:
     bar = np.zeros((BAR_HEIGHT, w, 3), np.uint8)
-    ramp = np.linspace(0, 255, w).astype(np.uint8)[None, :]
-    bar[:8] = cv2.applyColorMap(np.repeat(ramp, 8, axis=0), cv2.COLORMAP_TURBO)
+    bar[:8] = _bar_ramp(w)
     font, s = cv2.FONT_HERSHEY_SIMPLEX, 0.35
     left, right = f"{lo:.4g}", f"{hi:.4g}"
     cv2.putText(bar, left, (2, 19), font, s, (255, 255, 255), 1, cv2.LINE_AA)
@@ -216,10 +244,16 @@ def render(value: Any, max_width: int = 640, max_height: int = 480,
     return Rendered("text", text_image(text, max_width), text)
 
 
-def encode(img: np.ndarray, fmt: str = "png", quality: int = 85) -> bytes:
+#: PNG: fastest zlib level, run-length strategy and the "sub" filter only: about 2x
+#: cheaper than zlib's default strategy with adaptive filters (lossless all the same).
+_PNG = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
+        cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB]
+
+
+def encode(img: np.ndarray, fmt: str = "png", quality: int = 80) -> bytes:
     """PNG (fast compression) or JPEG bytes of a BGR/BGRA uint8 image."""
     if fmt == "png":
-        ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        ok, buf = cv2.imencode(".png", img, _PNG)
     else:
         if img.ndim == 3 and img.shape[2] == 4:   # JPEG has no alpha: tint over black
             alpha = img[:, :, 3:4].astype(np.uint16)
