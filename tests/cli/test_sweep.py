@@ -8,6 +8,7 @@ import pytest
 
 from bvs.cli.main import main
 from bvs.eval.cache import TMP_MARK
+from bvs.eval.engine import loopback_cluster_options
 from bvs.testing.scenes import make_dataset
 
 distributed = pytest.importorskip("distributed")
@@ -23,8 +24,7 @@ def dataset(tmp_path_factory):
 @pytest.fixture(scope="module")
 def scheduler():
     """A cluster of its own: scheduler and one worker process on loopback TCP."""
-    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=None)
+    cluster = distributed.LocalCluster(n_workers=1, **loopback_cluster_options())
     assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
     yield cluster.scheduler_address
     cluster.close()
@@ -72,9 +72,8 @@ def test_sweep_on_a_cluster_ranks_every_combination(dataset, tmp_path, scheduler
 def threads():
     """A TCP cluster whose worker is a thread of this process: a failure injected here
     (monkeypatch) reaches its tasks."""
-    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                       protocol="tcp", host="127.0.0.1",
-                                       dashboard_address=None)
+    cluster = distributed.LocalCluster(
+        n_workers=1, **loopback_cluster_options(processes=False, protocol="tcp"))
     yield cluster.scheduler_address
     cluster.close()
 

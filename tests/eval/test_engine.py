@@ -9,7 +9,7 @@ import pytest
 from bvs import eval as beval
 from bvs.dataset import DatasetError, layout
 from bvs.errors import ConfigError
-from bvs.eval.engine import TaskFailure, run_tasks
+from bvs.eval.engine import TaskFailure, loopback_cluster_options, run_tasks
 from bvs.eval.frame import Settings, evaluate_frame
 from bvs.testing.scenes import make_dataset
 
@@ -24,8 +24,7 @@ def dataset(tmp_path_factory):
 @pytest.fixture(scope="module")
 def client():
     # worker processes, as a real cluster: tasks and results cross a pickle
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=None)
+    cluster = distributed.LocalCluster(n_workers=2, **loopback_cluster_options())
     c = distributed.Client(cluster)
     yield c
     c.close()

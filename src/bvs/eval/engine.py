@@ -63,6 +63,24 @@ def _error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
+def loopback_cluster_options(**overrides: Any) -> dict[str, Any]:
+    """Keyword arguments of ``distributed.LocalCluster`` for a cluster on loopback only:
+    worker processes of one thread, no dashboard, and the scheduler's HTTP routes (health)
+    on a free loopback port instead of 8787 on every interface.
+
+    Examples
+    --------
+    >>> loopback_cluster_options(processes=False)["host"]
+    '127.0.0.1'
+    """
+    options: dict[str, Any] = dict(
+        threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+        silence_logs=logging.WARNING)
+    options.update(overrides)
+    return options
+
+
 @contextlib.contextmanager
 def cluster(workers: int = 1, scheduler: str | None = None,
             client: Any = None) -> Iterator[Any]:
@@ -98,12 +116,7 @@ def cluster(workers: int = 1, scheduler: str | None = None,
         finally:
             c.close()
         return
-    # loopback only; no dashboard, and the scheduler's HTTP routes (health) on a free port
-    local = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1,
-                         processes=True, host="127.0.0.1", dashboard_address=None,
-                         scheduler_kwargs={"dashboard": False,
-                                           "dashboard_address": "127.0.0.1:0"},
-                         silence_logs=logging.WARNING)
+    local = LocalCluster(n_workers=max(1, int(workers)), **loopback_cluster_options())
     try:
         c = Client(local)
         try:
