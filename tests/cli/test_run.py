@@ -360,3 +360,20 @@ def test_second_sigterm_abandons_a_module_stuck_in_execute(tmp_path):
     assert "module st abandoned in execute() after" in _summary(err)
     assert out_file.read_text().splitlines()[-1] == "closed"  # the rest was torn down
 
+
+
+def test_progress_lines_report_the_round_while_a_run_goes_on(tmp_path):
+    """A headless run on a terminal says every few seconds that it is alive."""
+    import io
+
+    from bvs.cli.cmd_run import progress_lines
+    from tests.support.framework import system
+
+    out = io.StringIO()
+    with system(tmp_path, "modules = s(Src)\n[bvs]\nminRoundTime = 20\n") as s:
+        with progress_lines(s, every=0.05, stream=out):
+            s.run(rounds=15)
+    lines = out.getvalue().splitlines()
+    assert lines and all(line.startswith("bvs: round ") for line in lines)
+    rounds = [int(line.split()[2].rstrip(",")) for line in lines]
+    assert rounds == sorted(rounds) and rounds[-1] > 0

@@ -310,7 +310,8 @@ def test_allow_remote_is_explicit(tmp_path):
         serve(tmp_path, host="0.0.0.0")
 
 
-def test_cli_ctrl_c_stops_cleanly(tmp_path):
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_cli_ctrl_c_stops_cleanly(tmp_path, signame):
     import signal
     make_dataset(tmp_path)
     proc = subprocess.Popen([sys.executable, "-m", "bvs.cli.main", "label", str(tmp_path),
@@ -319,7 +320,7 @@ def test_cli_ctrl_c_stops_cleanly(tmp_path):
     try:
         lines = [proc.stdout.readline() for _ in range(2)]
         assert "serving http://127.0.0.1:" in lines[1] and "#token=" in lines[1]
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(getattr(signal, signame))
         out, err = proc.communicate(timeout=20)
         assert proc.returncode == 0, err
         assert "stopped" in out and "Traceback" not in err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import webbrowser
 
 from .common import non_negative_int, positive_int
@@ -44,7 +45,9 @@ def run(args: argparse.Namespace) -> int:
         server.shutdown()
         raise BVSError(f"{args.dataset}: no frames to label (start {args.start}, "
                        f"step {args.step})")
-    # Ctrl-C may come as soon as the URL is out: be inside the try before printing it.
+    # SIGTERM stops the tool like Ctrl-C (saves are atomic, nothing is lost); Ctrl-C may
+    # come as soon as the URL is out: be inside the try before printing it.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         print(f"bvs label: {prog['labelled']}/{prog['total']} frames labelled in "
               f"{len(prog['videos'])} videos", flush=True)
@@ -56,5 +59,10 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("bvs label: stopped", flush=True)
     finally:
+        signal.signal(signal.SIGTERM, previous)
         server.shutdown()
     return 0
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt

@@ -7,9 +7,12 @@ exit status 0 for a clean stop, 1 when a module went wrong (see ``EXIT_CODES``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import sys
+import threading
 import traceback
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 from .common import add_config_arguments, load_config, non_negative_int
@@ -158,7 +161,33 @@ def _headless(system: BVS, rounds: int | None, abandon: list[bool], args=None) -
             if shell.done and not system.stopped:
                 system.control.ended_by = "quit"  # the GUI's quit, not the pause it made
         else:
-            system.run(rounds=rounds)
+            with progress_lines(system):
+                system.run(rounds=rounds)
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+@contextlib.contextmanager
+def progress_lines(system: BVS, every: float = 10.0, stream=None) -> Iterator[None]:
+    """While the block runs, write ``bvs: round N, R rounds/s`` to ``stream`` (stderr) every
+    ``every`` seconds, so that a long headless run shows it is alive; only on a terminal
+    unless ``stream`` is given (scripts and logs keep their output as it was)."""
+    out = stream if stream is not None else sys.stderr
+    if stream is None and not out.isatty():
+        yield
+        return
+    done = threading.Event()
+
+    def report() -> None:
+        while not done.wait(every):
+            info = system.info
+            print(f"bvs: round {info.round}, {info.fps:.1f} rounds/s", file=out, flush=True)
+
+    thread = threading.Thread(target=report, name="bvs-progress", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join(1.0)
