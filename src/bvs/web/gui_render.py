@@ -81,7 +81,20 @@ def _scale(shape: tuple[int, ...], max_w: int, max_h: int) -> tuple[int, int]:
 def _resize(img: np.ndarray, size: tuple[int, int], nearest: bool = False) -> np.ndarray:
     if (img.shape[1], img.shape[0]) == size:
         return img
-    return cv2.resize(img, size, interpolation=cv2.INTER_NEAREST if nearest else cv2.INTER_AREA)
+    if nearest:
+        return cv2.resize(img, size, interpolation=cv2.INTER_NEAREST)
+    # area averaging by the whole factor k first (OpenCV's fast integer path, a few rows
+    # and columns cropped), then linear for the rest (< 2x): ~5x cheaper than INTER_AREA
+    # at a fractional factor, within a few grey levels of it
+    h, w = img.shape[:2]
+    k = int(min(w / size[0], h / size[1]))
+    if k >= 2:
+        img = cv2.resize(img[:h // k * k, :w // k * k], (w // k, h // k),
+                         interpolation=cv2.INTER_AREA)
+        if (img.shape[1], img.shape[0]) == size:
+            return img
+        return cv2.resize(img, size, interpolation=cv2.INTER_LINEAR)
+    return cv2.resize(img, size, interpolation=cv2.INTER_AREA)
 
 
 def is_mask(a: np.ndarray) -> bool:
