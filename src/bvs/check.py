@@ -305,7 +305,7 @@ def _build(cfg: Config, specs: list[ModuleSpec], problems: list[Problem]) -> dic
                 problems.append(_error(f"{where}: {exc}"))
                 continue
             section = cfg.section(spec.config)
-            bad = False
+            bad: list[str] = []
             for opt in cls.declared_options():
                 entry = section.get(opt.name.lower())
                 if entry is None:
@@ -315,12 +315,14 @@ def _build(cfg: Config, specs: list[ModuleSpec], problems: list[Problem]) -> dic
                                           f"{opt.name} of module {spec.id!r}")
                 except ConfigError as exc:
                     problems.append(_error(str(exc)))
-                    bad = True
-            if bad:
-                continue
+                    bad.append(opt.name)
             mark = len(problems)
             try:
-                instances[spec.id] = cls(spec.id, config=cfg, section=spec.config, info=info)
+                # bad values are reported above; build with their defaults so that the
+                # module's other problems (unknown options, its connections) show too
+                with cfg.hidden(spec.config, bad):
+                    instances[spec.id] = cls(spec.id, config=cfg, section=spec.config,
+                                             info=info)
             except BVSError as exc:
                 problems.append(_error(f"{where} ({spec.library}): {exc}"))
             except (Exception, SystemExit) as exc:

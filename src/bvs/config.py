@@ -25,6 +25,7 @@ Syntax, rule by rule:
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import typing
@@ -472,6 +473,18 @@ class Config:
     def section(self, section: str) -> dict[str, Entry]:
         s = section.lower()
         return {k: e for (sec, k), e in self._entries.items() if sec == s}
+
+    @contextlib.contextmanager
+    def hidden(self, section: str, keys: Iterable[str]) -> Iterator[None]:
+        """Within the block the entries ``keys`` of ``section`` are absent (as though
+        never written), e.g. to build a module around option values known to be bad."""
+        s = section.lower()
+        taken = {(s, k.lower()): self._entries.pop((s, k.lower()))
+                 for k in keys if (s, k.lower()) in self._entries}
+        try:
+            yield
+        finally:
+            self._entries.update(taken)
 
     def sections(self) -> list[str]:
         return list(dict.fromkeys(sec for sec, _ in self._entries))

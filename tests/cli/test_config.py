@@ -40,12 +40,15 @@ def test_check_prints_every_problem_with_file_line_and_exits_1(tmp_path, capsys)
         f"error: {c}:7: module 'r2': module library 'Recc' not found; searched: built-in package "
         "bvs.modules; entry points of group 'bvs.modules'; modulePath: "
         f"{tmp_path / 'mods'}; did you mean 'Rec'?",
+        # rec's bad onError does not hide its wiring: it is checked with the default
+        f"error: {c}:5: module 'rec' (rec(Rec).in(src.outt)): src.outt is no connector, not "
+        "an output; connectors of src: out (output); did you mean 'out'?",
         f"warning: {c}:12: section 'scalr' is not used by any module; modules read: src, rec, r2",
         "warning: --set nosuch.k=1: section 'nosuch' is not used by any module; modules read: "
         "src, rec, r2",
     ]
-    assert out[-1] == f"{c}: 3 error(s), 3 warning(s)"
-    # with the option fixed, the wiring of rec is checked too
+    assert out[-1] == f"{c}: 4 error(s), 3 warning(s)"
+    # with the option fixed, the wiring of rec is still reported
     assert main(["config", str(conf), "--check", "--set", "rec.onError=skip"]) == 1
     out = capsys.readouterr().out
     assert (f"error: {c}:5: module 'rec' (rec(Rec).in(src.outt)): src.outt is no connector, not "

@@ -161,14 +161,15 @@ def test_check_config_reports_every_problem(tmp_path):
         f"error: {c}:11: option src.limit of module 'src': cannot convert '-x' to int",
         f"warning: {c}:13: unknown option 'factorr' in section [twice] for module twice (Twice)",
         f"error: {c}:7: module 'r2': module library 'Recc' not found",
+        # src's bad value does not hide its other problems: it is built with the default
+        f"error: {c}:5: module 'twice' (twice(Twice).inValue(src.outt)): src.outt is no "
+        "connector",
         f"warning: {c}:15: section 'scalr' is not used by any module",
         "warning: --set nosuch.key=1: section 'nosuch' is not used by any module",
     ]
     assert len(text) == len(expected), text
     for got, want in zip(text, expected, strict=True):
         assert got.startswith(want), (got, want)
-    # src failed to build, so twice's connection to it is not reported a second time
-    assert not any("outt" in t for t in text)
 
 
 def test_check_config_wiring_problems(tmp_path):
@@ -242,3 +243,21 @@ def test_runtime_set_on_an_unknown_section_suggests(tmp_path, caplog):
         assert s.set_option("scr.limit=3") == []
     assert ("set scr.limit=3: no loaded module uses section [scr]; stored in the config; did "
             "you mean 'src'?") in messages(caplog)
+
+
+def test_a_bad_value_does_not_hide_the_modules_other_problems():
+    """One bad option value used to stop the check of that module: its unknown options
+    and its connections were not looked at."""
+    cfg = Config.from_string(textwrap.dedent("""
+        [bvs]
+        modules = c(Counter)
+        modules += m(Multiply).inValu(c.out)
+        [c]
+        limit = -5
+        strat = 3
+        """), name="cascade.conf")
+    text = "\n".join(str(p) for p in check_config(cfg))
+    assert "limit" in text                  # the bad value
+    assert "strat" in text                  # the unknown option of the same module
+    assert "inValu" in text                 # the wiring of a module connected to it
+    assert cfg.get("c", "limit", int) == -5     # the config is left as it was
