@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 RUNTIME := $(VENV)/.installed-runtime
 TESTDEPS := $(VENV)/.installed-test
 
-.PHONY: demo test lint clean browser speech
+.PHONY: demo test lint clean browser speech firefox
 
 $(RUNTIME): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -37,7 +37,17 @@ speech:
 	      || echo "warning: could not install espeak-ng; speech tests will skip"; \
 	  else echo "note: espeak-ng not installed; speech tests will skip (apt-get install espeak-ng)"; fi; }
 
-test: $(TESTDEPS) browser speech
+# Debian's firefox-esr for the GUI's second-engine test (over Marionette); best effort
+# (the test skips with a reason when it is missing, and fails when BVS_REQUIRE_FIREFOX=1).
+firefox:
+	@command -v firefox-esr >/dev/null 2>&1 || command -v firefox >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Debian's firefox-esr for the GUI's Firefox test (apt-get, as root)..."; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq firefox-esr >/dev/null) \
+	      || echo "warning: could not install firefox-esr; the Firefox test will skip"; \
+	  else echo "note: firefox-esr not installed; the Firefox test will skip (apt-get install firefox-esr)"; fi; }
+
+test: $(TESTDEPS) browser speech firefox
 	$(PY) -m ruff check src tests benchmarks
 	$(PY) -m pytest
 
