@@ -13,8 +13,9 @@ The rules (:func:`render`):
   whose negatives all have one value (ELAS' -10) -- are a grey checkerboard;
 * everything else (numbers, strings, small objects): its text, drawn into the image.
 
-Every image is scaled down (area averaging; nearest for float maps, so that invalid
-values do not bleed) to at most ``max_width`` x ``max_height``.
+Every image is scaled down first (area averaging by the whole factor, then linear for
+the rest; nearest for float maps, so that invalid values do not bleed) to at most
+``max_width`` x ``max_height``, so colour-mapping and overlays touch only those pixels.
 
 Examples
 --------
