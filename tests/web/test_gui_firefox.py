@@ -12,27 +12,13 @@ import json
 
 import pytest
 
-import bvs
-from bvs.web.gui import start_gui
 from tests.support.firefox import headless_firefox
-from tests.support.framework import write_conf
-
-CHAIN = "modules = s(Src)\nmodules += +t(Twice).inValue(s.out)\nmodules += r(Rec).in(t.out)\n"
 
 
 @pytest.fixture(scope="module")
 def firefox():
     with headless_firefox() as ff:
         yield ff
-
-
-@pytest.fixture
-def chain(tmp_path):
-    s = bvs.BVS(config=write_conf(tmp_path, CHAIN), log=False)
-    srv = start_gui(s)
-    yield s, srv
-    srv.shutdown()
-    s.quit()
 
 
 def _app(ff, name):
@@ -50,7 +36,7 @@ def _command(ff, button, expect_prefix):
 
 
 def test_gui_works_in_firefox(firefox, chain):
-    s, srv = chain
+    s, srv, _ = chain
     ff = firefox
     ff.navigate(srv.url)
     ff.until("return document.getElementById('app').dataset.state === 'ready';",
@@ -58,9 +44,9 @@ def test_gui_works_in_firefox(firefox, chain):
     # the graph: every module with its pool, the edges labelled by connector
     nodes = ff.script("return Array.from(document.querySelectorAll('g.node'))"
                       ".map(n => n.dataset.module + '@' + n.dataset.pool).sort();")
-    assert nodes == ["r@main", "s@main", "t@t"]
+    assert nodes == ["k@k", "r@main", "s@main"]
     assert ff.script("return document.querySelectorAll("
-                     "'path.edge[data-from=\"t.out\"][data-to=\"r.in\"]').length;") == 1
+                     "'path.edge[data-from=\"k.out\"][data-to=\"r.in\"]').length;") == 1
 
     # run: the round shown grows; pause stops the rounds; step 3 runs exactly 3
     _command(ff, "b-run", "running")
@@ -74,10 +60,10 @@ def test_gui_works_in_firefox(firefox, chain):
     assert _command(ff, "b-step", "round ") == f"round {paused + 3} (3 run)"
     assert s.info.round == paused + 3
 
-    # a viewport of t.out shows the value the system holds
-    ff.script("document.querySelector('.port.out[data-key=\"t.out\"]')"
+    # a viewport of k.out shows the value the system holds
+    ff.script("document.querySelector('.port.out[data-key=\"k.out\"]')"
               ".dispatchEvent(new MouseEvent('click', {bubbles: true}));")
-    shown = ff.until("const v = document.querySelector('.viewport[data-key=\"t.out\"]"
+    shown = ff.until("const v = document.querySelector('.viewport[data-key=\"k.out\"]"
                      "[data-shown]'); return v && v.querySelector('.text').textContent;",
-                     what="the viewport of t.out")
-    assert shown == str(s.module("t").out.value)
+                     what="the viewport of k.out")
+    assert shown == str(s.module("k").out.value)
