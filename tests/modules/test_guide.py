@@ -166,3 +166,46 @@ def test_guide_scales_the_camera_to_the_disparity_width(tmp_path):
     feed(fixed, "inMask", r.accessible)
     fixed.execute()
     assert fixed.camera.focal_px == pytest.approx(2 * FOCAL)             # as told
+
+
+def test_guide_pairs_the_mask_with_the_disparity_of_its_frame(tmp_path):
+    # ground detector in another pool: each mask arrives a round after its disparity
+    near = gs.render_scene(gs.wall(2.0, shape=SHAPE, focal=FOCAL, pitch_deg=25.0))
+    far = gs.render_scene(gs.wall(5.0, shape=SHAPE, focal=FOCAL, pitch_deg=25.0))
+    g = Guide("guide", calibrationFile=str(calib_file(tmp_path / "c.yml")), smoothing=False)
+    disparity, mask = feed(g, "inDisparity"), feed(g, "inMask")
+    disparity.send(near.disparity, stamp=1)
+    assert g.execute() == bvs.Status.NOINPUT          # waits for frame 1's mask
+    disparity.send(far.disparity, stamp=2)
+    mask.send(near.accessible, stamp=1)
+    assert g.execute() == bvs.Status.OK
+    assert g.outAdvice.stamp == 1
+    camera = g.camera
+    expected = advise(near.disparity, near.accessible, camera)
+    assert g.outAdvice.value.free_distance_m == pytest.approx(expected.free_distance_m)
+    mask.send(far.accessible, stamp=2)
+    assert g.execute() == bvs.Status.OK
+    assert g.outAdvice.stamp == 2
+    assert g.outAdvice.value.free_distance_m == pytest.approx(
+        advise(far.disparity, far.accessible, camera).free_distance_m)
+    assert g.unpaired == 0
+
+
+def test_guide_draws_on_the_image_of_the_advised_frame(tmp_path):
+    r = gs.render_scene(gs.flat(shape=SHAPE, focal=FOCAL, pitch_deg=25.0))
+    g = Guide("guide", calibrationFile=str(calib_file(tmp_path / "c.yml")))
+    disparity, mask, image = feed(g, "inDisparity"), feed(g, "inMask"), feed(g, "inImage")
+    vis = listen(g, "out1")
+    first = np.full(SHAPE + (3,), 40, np.uint8)
+    second = np.full(SHAPE + (3,), 200, np.uint8)
+    image.send(first, stamp=1)
+    disparity.send(r.disparity, stamp=1)
+    g.execute()
+    image.send(second, stamp=2)
+    disparity.send(r.disparity, stamp=2)
+    mask.send(r.accessible, stamp=1)
+    g.execute()
+    drawn = vis.receive()
+    assert vis.stamp == 1
+    # most pixels keep the frame's grey level (the drawing covers only part)
+    assert np.median(drawn) == 40

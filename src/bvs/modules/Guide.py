@@ -11,6 +11,12 @@ The camera comes from ``calibrationFile`` (CalibrationCV's file or the ``calib.y
 the previous round's advice smooths this one (docs/guidance.md).
 ``out1`` (the advice drawn on ``inImage`` or on the disparity map) is drawn only when
 something is connected to it.
+
+The three inputs of one frame are paired by capture stamp (``Input.stamp``): with the
+ground detector in another pool its mask arrives a round or more after the disparity, so
+the disparities (and images) wait a few values for the mask of the same frame. A mask
+whose stamp matches no disparity (a source that stamps on its own) is paired with the
+newest disparity instead, with one warning.
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ import bvs
 from bvs.errors import BVSError
 from bvs.guide import Advice, Camera, advise
 from bvs.guide.draw import draw_advice
+
+from ._stamped import StampedValues
 
 
 class Guide(bvs.Module):
@@ -48,6 +56,10 @@ class Guide(bvs.Module):
         super().__init__(*args, **kwargs)
         self.camera: Camera | None = None
         self.advice: Advice | None = None
+        self.disparities = StampedValues()
+        self.images = StampedValues()
+        self.mask: np.ndarray | None = None
+        self.unpaired = 0       # frames advised on without a stamp match
 
     def setup(self) -> None:
         if not self.calibrationFile:
@@ -58,15 +70,44 @@ class Guide(bvs.Module):
         self.log.info("camera f = %.1f px, B = %.3f m from %s", self.camera.focal_px,
                       self.camera.baseline_m, self.calibrationFile)
 
-    def execute(self):
+    def _pair(self):
+        """``(stamp, disparity, mask)`` of the frame to advise on now, or None."""
         d = self.inDisparity.receive()
-        if d is None:
-            return bvs.Status.NOINPUT
+        if d is not None:
+            self.disparities.add(self.inDisparity.stamp, d)
         mask = self.inMask.receive()
-        if mask is None:
-            mask = self.inMask.peek()
-        if mask is None:
+        if mask is not None:
+            self.mask = mask
+            paired = self.disparities.take(self.inMask.stamp)
+            if paired is not None:
+                return self.inMask.stamp, paired, mask
+        if d is None or self.mask is None:
+            return None
+        if mask is None and not self.unpaired:
+            return None     # this frame's mask is still on its way
+        self.unpaired += 1
+        if self.unpaired == 1:
+            self.log.warning("%s: the inMask stamps match no inDisparity value; each "
+                             "disparity is paired with the newest mask", self.id)
+        self.disparities.take(self.inDisparity.stamp)
+        return self.inDisparity.stamp, d, self.mask
+
+    def _image(self, stamp: int, shape) -> np.ndarray | None:
+        """The inImage value of ``stamp`` (else the newest one) if it has ``shape``."""
+        image = self.images.take(stamp)
+        if image is None and self.inImage.connected:
+            image = self.inImage.peek()
+        return image if image is not None and np.shape(image)[:2] == shape else None
+
+    def execute(self):
+        if self.inImage.connected:
+            image = self.inImage.receive()
+            if image is not None:
+                self.images.add(self.inImage.stamp, image)
+        frame = self._pair()
+        if frame is None:
             return bvs.Status.NOINPUT
+        stamp, d, mask = frame
         if self.camera is None:
             self.setup()
         if self.imageScale == 0.0 and self.camera.image_size is not None and \
@@ -78,12 +119,10 @@ class Guide(bvs.Module):
         self.advice = advise(d, mask, self.camera, corridor_width=self.corridorWidth,
                              stop_distance=self.stopDistance, max_range=self.maxRange,
                              previous=previous)
-        self.outAdvice.send(self.advice)
+        self.outAdvice.send(self.advice, stamp=stamp)
         if self.out1.active:
-            image = self.inImage.peek() if self.inImage.connected else None
-            if image is not None and np.shape(image)[:2] != np.shape(d):
-                image = None
+            image = self._image(stamp, np.shape(d))
             if image is None:
                 image = np.clip(np.asarray(d), 0, None)
-            self.out1.send(draw_advice(self.advice, self.camera, image))
+            self.out1.send(draw_advice(self.advice, self.camera, image), stamp=stamp)
         return bvs.Status.OK
