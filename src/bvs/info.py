@@ -11,6 +11,8 @@ from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from typing import Any
 
+from .text import plural
+
 
 @dataclass
 class ModuleStats:
@@ -177,9 +179,6 @@ class RunSummary:
         """One phrase per kind of fault, e.g. ``"2 module exceptions (calib: 2)"``."""
         def counts(c: dict[str, int]) -> str:
             return ", ".join(f"{k}: {v}" for k, v in c.items())
-
-        def plural(n: int, word: str) -> str:
-            return f"{n} {word}{'' if n == 1 else 's'}"
 
         out = [f"{plural(sum(c.values()), word)}{after} ({counts(c)})" for c, word, after in (
             (self.exceptions, "module exception", ""),

@@ -138,3 +138,12 @@ def test_broken_video_list_is_reported_even_without_img_folder(tmp_path):
     problems = check(tmp_path).problems
     assert len(problems) == 2
     assert "no img/ folder" in problems[0] and "not UTF-8" in problems[1]
+
+
+def test_check_text_counts_in_the_right_number(tmp_path, capsys):
+    root = _good(tmp_path)
+    assert main(["dataset", "check", str(root)]) == 0
+    assert "1 video, 3 frames, 2 labelled" in capsys.readouterr().out
+    cv2.imwrite(str(layout.label_path(root, "walk", 30)), np.full((48, 64), 7, np.uint8))
+    assert main(["dataset", "check", str(root)]) == 1
+    assert "1 problem:" in capsys.readouterr().out

@@ -6,6 +6,7 @@ import argparse
 import signal
 import webbrowser
 
+from ..text import plural
 from .common import non_negative_int, positive_int
 
 
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         print(f"bvs label: {prog['labelled']}/{prog['total']} frames labelled in "
-              f"{len(prog['videos'])} videos", flush=True)
+              f"{plural(len(prog['videos']), 'video')}", flush=True)
         print(f"bvs label: serving {server.url}  (Ctrl-C to stop; the URL carries this "
               "session's token)", flush=True)
         if not args.no_browser:

@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..text import plural
 from . import layout
 from .reader import Dataset, DatasetError, read_video_list
 
@@ -76,9 +77,10 @@ class CheckReport:
             lines.append(f"  {v.name:<24} {v.frames:>7} {v.labels:>7} {v.disparities:>6} "
                          f"{v.gt_disparities:>6}")
         total = (sum(v.frames for v in self.videos), sum(v.labels for v in self.videos))
-        lines.append(f"  {len(self.videos)} videos, {total[0]} frames, {total[1]} labelled")
+        lines.append(f"  {plural(len(self.videos), 'video')}, {plural(total[0], 'frame')}, "
+                     f"{total[1]} labelled")
         if self.problems:
-            lines.append(f"{len(self.problems)} problem(s):")
+            lines.append(f"{plural(len(self.problems), 'problem')}:")
             lines.extend(f"  {p}" for p in self.problems[:max_problems])
             if len(self.problems) > max_problems:
                 lines.append(f"  ... and {len(self.problems) - max_problems} more")

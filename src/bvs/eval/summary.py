@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ..text import plural
 from .aggregate import json_safe
 from .tables import COLUMNS, overall_table
 
@@ -59,6 +60,8 @@ def summary_text(results: dict[str, Any], out: str | os.PathLike | None = None) 
     full tables are, as ``bvs eval`` prints them at the end."""
     cfg = results.get("config", {})
     where = f"; per-video tables in {Path(out) / 'table.md'}" if out is not None else ""
-    head = (f"{cfg.get('frames', '?')} frames in {len(results['videos'])} videos, "
+    frames = cfg.get("frames")
+    frames = plural(frames, "frame") if isinstance(frames, int) else "? frames"
+    head = (f"{frames} in {plural(len(results['videos']), 'video')}, "
             f"disparity {cfg.get('stereo', '?')}{where}")
     return overall_table(json_safe(results)) + head
