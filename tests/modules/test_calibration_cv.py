@@ -192,6 +192,41 @@ def test_identity_file_passes_images_through(tmp_path):
     assert (mod.out1.value[16] == (0, 255, 0)).all()
 
 
+def test_only_cameras_that_need_it_are_rectified(tmp_path):
+    """Issue 14: an already rectified camera's images are passed on as they are (the
+    same arrays, at no cost), bit for bit what remapping gives; the other camera's are
+    remapped, as are float images."""
+    from bvs.calib import rectify_maps, rectify_pair
+
+    c = StereoCalibration.identity((64, 48), fx=60.0)
+    c.dist_coeffs_1 = np.array([[-0.3, 0.1, 0.0, 0.0, 0.0]])   # camera 1 needs rectifying
+    save_calibration(tmp_path / "cal" / "half.yml", c)
+    save_calibration(tmp_path / "cal" / "id.yml", StereoCalibration.identity((64, 48), 60.0))
+    rng = np.random.default_rng(1)
+    a = (rng.random((48, 64)) * 255).astype(np.uint8)
+    b = (rng.random((48, 64)) * 255).astype(np.uint8)
+    for name in ("half.yml", "id.yml"):
+        mod = make(tmp_path, calibrationFile=name)
+        src = feeder(mod)
+        mod.setup()
+        src[0].send(a)
+        src[1].send(b)
+        assert mod.execute() == bvs.Status.OK
+        want = rectify_pair(a, b, rectify_maps(load_calibration(tmp_path / "cal" / name)))
+        np.testing.assert_array_equal(mod.out1.value, want[0])
+        np.testing.assert_array_equal(mod.out2.value, want[1])
+        assert mod.out2.value is src[1].value                 # camera 2: the identity
+        assert (mod.out1.value is src[0].value) == (name == "id.yml")
+        if name == "half.yml":
+            assert not np.array_equal(want[0], a)
+    af, bf = a.astype(np.float32), b.astype(np.float32)        # float: always remapped
+    src[0].send(af)
+    src[1].send(bf)
+    mod.execute()
+    assert mod.out1.value is not src[0].value and mod.out2.value is not src[1].value
+    np.testing.assert_array_equal(mod.out1.value, af)
+
+
 def test_single_node(tmp_path, shots):
     mod = make(tmp_path, numNodes=1, numDetections=6)
     assert "in2" not in mod.inputs and "out2" not in mod.outputs

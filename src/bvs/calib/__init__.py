@@ -6,6 +6,7 @@ Functional core of the CalibrationCV module (thesis section 3.4.2).
 from .calibfile import (
     REQUIRED_KEYS,
     StereoCalibration,
+    is_identity_map,
     load_calibration,
     rectify_maps,
     rectify_pair,
@@ -30,6 +31,7 @@ __all__ = [
     "CameraCalibration", "StepResult",
     "Detection", "PatternSpec", "StereoCalibration", "StereoReport", "calibrate_camera",
     "calibrate_single", "calibrate_stereo", "detect", "detect_two_stage", "draw_grid_overlay",
+    "is_identity_map",
     "load_calibration", "load_shots", "pair_detections", "rectify_maps", "rectify_pair",
     "render_pattern", "save_calibration", "save_shot", "serpentine_order", "view_errors",
 ]

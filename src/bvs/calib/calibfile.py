@@ -36,8 +36,8 @@ import numpy as np
 from ..errors import BVSError
 
 __all__ = [
-    "REQUIRED_KEYS", "StereoCalibration", "load_calibration", "open_calibration", "rectify_maps",
-    "rectify_pair", "save_calibration",
+    "REQUIRED_KEYS", "StereoCalibration", "is_identity_map", "load_calibration",
+    "open_calibration", "rectify_maps", "rectify_pair", "save_calibration",
 ]
 
 _MATRIX_KEYS = (
@@ -216,6 +216,40 @@ def rectify_maps(calib: StereoCalibration) -> tuple[np.ndarray, np.ndarray, np.n
             mx, my = cv2.initUndistortRectifyMap(K, D, R, P[:, :3], size, cv2.CV_32FC1)
         out += [mx, my]
     return tuple(out)
+
+
+#: Image types bilinear ``cv2.remap`` interpolates in, by their largest grey-level step.
+_LEVELS = {np.dtype(np.uint8): 255, np.dtype(np.uint16): 65535, np.dtype(np.int16): 65535}
+
+
+def is_identity_map(map_x: np.ndarray, map_y: np.ndarray, dtype=np.uint8) -> bool:
+    """Whether bilinear ``cv2.remap`` with these maps returns ``dtype`` images unchanged.
+
+    Bilinear interpolation at ``(x + ex, y + ey)`` moves a pixel by at most
+    ``(|ex| + |ey|)`` times the largest step between neighbours (255 grey levels for
+    8 bit, 65535 for 16 bit) and rounds to the nearest level, so with every entry within
+    a fifth of a level of its own pixel (``0.2 / 255`` px for 8 bit; at most 1/64 px,
+    for a remap that rounds coordinates to 1/32 px) the input comes back bit for bit.
+    An already rectified camera (``R = I``, ``P = K``, no distortion) has such maps up
+    to floating-point error, so rectifying its images can be skipped. Float images are
+    never passed through (a ``NaN`` or ``inf`` neighbour spreads): False.
+
+    Examples
+    --------
+    >>> mx, my = np.meshgrid(np.arange(4, dtype=np.float32), np.arange(3, dtype=np.float32))
+    >>> is_identity_map(mx + 1e-6, my), is_identity_map(mx + 0.01, my)
+    (True, False)
+    >>> is_identity_map(mx, my, np.float32)
+    False
+    """
+    levels = _LEVELS.get(np.dtype(dtype))
+    if levels is None or map_x.ndim != 2 or map_y.shape != map_x.shape:
+        return False
+    tol = min(0.2 / levels, 1.0 / 64)
+    h, w = map_x.shape
+    x = np.arange(w, dtype=np.float64)
+    y = np.arange(h, dtype=np.float64)[:, None]
+    return bool((np.abs(map_x - x) <= tol).all() and (np.abs(map_y - y) <= tol).all())
 
 
 def rectify_pair(left: np.ndarray, right: np.ndarray,

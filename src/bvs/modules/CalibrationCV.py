@@ -31,6 +31,7 @@ from bvs.calib import (
     StereoCalibration,
     StereoReport,
     draw_grid_overlay,
+    is_identity_map,
     load_calibration,
     load_shots,
     rectify_maps,
@@ -94,6 +95,7 @@ class CalibrationCV(bvs.Module):
             self.add_output(f"out{i}", np.ndarray, f"camera {i} image, rectified")
         self.calib: StereoCalibration | None = None
         self.maps = None
+        self.identity: dict = {}  # (camera, dtype): remap leaves such images unchanged
         self.session: CalibrationSession | None = None
         self._offline_done = False
 
@@ -225,9 +227,23 @@ class CalibrationCV(bvs.Module):
             return frames
         if self.maps is None:
             self.maps = rectify_maps(self.calib)
-        if len(frames) == 2:
+            self.identity = {}
+        skip = [self._unchanged(i, f.dtype) for i, f in enumerate(frames)]
+        if len(frames) == 2 and not any(skip):
             return list(rectify_pair(frames[0], frames[1], self.maps))
-        return [cv2.remap(frames[0], self.maps[0], self.maps[1], cv2.INTER_LINEAR)]
+        return [f if skip[i] else cv2.remap(f, self.maps[2 * i], self.maps[2 * i + 1],
+                                            cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+                for i, f in enumerate(frames)]
+
+    def _unchanged(self, camera: int, dtype) -> bool:
+        """Whether rectifying camera ``camera``'s ``dtype`` images changes nothing (an
+        already rectified camera: a simulated one, a rectifying driver), so that they are
+        passed on as they are (bit for bit what remap gives, at no cost)."""
+        key = (camera, np.dtype(dtype))
+        if key not in self.identity:
+            self.identity[key] = is_identity_map(self.maps[2 * camera],
+                                                 self.maps[2 * camera + 1], dtype)
+        return self.identity[key]
 
     def _send(self, frames: list[np.ndarray]) -> None:
         for i, f in enumerate(frames, start=1):
