@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import cv2
 import numba as nb
 import numpy as np
 
+from ._desc_simd import desc_block16, desc_block64
 from ._workspace import buffer
 
 #: Sample offsets (du, dv) of the 12 horizontal-gradient bytes, then the 4 vertical ones.
@@ -51,57 +51,57 @@ def _sobel8(img, du, dv):
             dv[v, u] = min(255, max(0, ry))
 
 
-def _tap_kernel(offsets) -> np.ndarray:
-    k = np.zeros((5, 5), np.float32)
-    for dx, dy in offsets:
-        k[dy + 2, dx + 2] += 1.0
-    return k
+_DX = np.array([dx for dx, _ in DU_OFFSETS + DV_OFFSETS], np.int64)
+_DY = np.array([dy for _, dy in DU_OFFSETS + DV_OFFSETS], np.int64)
+_NDU = len(DU_OFFSETS)
 
 
-#: the descriptor's sample positions as 5x5 correlation kernels (the centre weighs 2)
-_KERNEL_DU = _tap_kernel(DU_OFFSETS)
-_KERNEL_DV = _tap_kernel(DV_OFFSETS)
+@nb.njit(nogil=True, cache=True, parallel=True)
+def _assemble(du, dv, desc, tex):
+    """Descriptors and texture from the Sobel maps, row by row.
 
-
-def _texture(du: np.ndarray, dv: np.ndarray, tex: np.ndarray) -> None:
-    """Texture of every pixel from the Sobel maps: sum of |byte - 128| over the 16
-    descriptor bytes (the centre twice); 2048 (= 16 * 128) where the descriptor is 0.
-
-    OpenCV's SIMD ``absdiff`` and ``filter2D`` (integer weights, exact) do the sums."""
-    h, w = du.shape
-    a = cv2.absdiff(du, 128, dst=buffer("tex_a", (h, w), np.uint8))
-    b = cv2.absdiff(dv, 128, dst=buffer("tex_b", (h, w), np.uint8))
-    fa = cv2.filter2D(a, cv2.CV_16S, _KERNEL_DU, dst=buffer("tex_fa", (h, w), np.int16),
-                      borderType=cv2.BORDER_CONSTANT)
-    fb = cv2.filter2D(b, cv2.CV_16S, _KERNEL_DV, dst=buffer("tex_fb", (h, w), np.int16),
-                      borderType=cv2.BORDER_CONSTANT)
-    out = cv2.add(fa, fb, dst=tex, dtype=cv2.CV_32S)
-    if out is not tex and not np.shares_memory(out, tex):
-        tex[...] = out
-    bd = BORDER
-    tex[:bd] = 2048
-    tex[h - bd:] = 2048
-    tex[:, :bd] = 2048
-    tex[:, w - bd:] = 2048
-
-
-def _assemble(du: np.ndarray, dv: np.ndarray, desc: np.ndarray) -> None:
-    """Interleave the 16 shifted Sobel samples into ``desc`` (OpenCV's SIMD ``merge``
-    writes the inner region in place), with zeros within ``BORDER`` px of the border."""
+    Inside the border the bytes are gathered 64 or 16 pixels at a time
+    (:mod:`._desc_simd`: 16 shifted row loads, one byte transpose); the texture is the
+    sum of ``|byte - 128|`` over the 16 bytes (the centre twice). Within ``BORDER`` px of
+    the border the descriptor is 0 and the texture 2048 (= 16 * 128).
+    """
     h, w = du.shape
     b = BORDER
-    desc[:b] = 0
-    desc[h - b:] = 0
-    desc[:, :b] = 0
-    desc[:, w - b:] = 0
-    if h <= 2 * b or w <= 2 * b:
-        return
-    planes = [src[b + dy:h - b + dy, b + dx:w - b + dx]
-              for src, offsets in ((du, DU_OFFSETS), (dv, DV_OFFSETS)) for dx, dy in offsets]
-    inner = desc[b:h - b, b:w - b]
-    out = cv2.merge(planes, dst=inner)
-    if out is None or not np.shares_memory(out, desc):  # OpenCV allocated a new array
-        inner[...] = out
+    end = w - b  # first column past the computed ones
+    for v in nb.prange(h):
+        if v < b or v >= h - b or end <= b:
+            for u in range(w):
+                tex[v, u] = 2048
+                for k in range(16):
+                    desc[v, u, k] = 0
+            continue
+        for u in range(b):
+            tex[v, u] = 2048
+            tex[v, w - 1 - u] = 2048
+            for k in range(16):
+                desc[v, u, k] = 0
+                desc[v, w - 1 - u, k] = 0
+        row = v * w
+        u = b
+        while u + 64 <= end:
+            desc_block64(du, dv, row + u, w, desc, tex)
+            u += 64
+        while u + 16 <= end:
+            desc_block16(du, dv, row + u, w, desc, tex)
+            u += 16
+        if u < end and end - b >= 16:  # the last 16 columns again, overlapping
+            desc_block16(du, dv, row + end - 16, w, desc, tex)
+            u = end
+        for uu in range(u, end):  # images narrower than 22 px
+            s = 0
+            for k in range(16):
+                if k < _NDU:
+                    x = du[v + _DY[k], uu + _DX[k]]
+                else:
+                    x = dv[v + _DY[k], uu + _DX[k]]
+                desc[v, uu, k] = x
+                s += abs(np.int32(x) - 128)
+            tex[v, uu] = s
 
 
 def descriptor_and_texture(img: np.ndarray, out=None) -> tuple[np.ndarray, np.ndarray]:
@@ -117,8 +117,7 @@ def descriptor_and_texture(img: np.ndarray, out=None) -> tuple[np.ndarray, np.nd
         desc, tex = out
     du, dv = buffer("sobel_du", (h, w), np.uint8), buffer("sobel_dv", (h, w), np.uint8)
     _sobel8(img, du, dv)
-    _assemble(du, dv, desc)
-    _texture(du, dv, tex)
+    _assemble(du, dv, desc, tex)
     return desc, tex
 
 
