@@ -74,16 +74,27 @@ def tint_mask(mask: np.ndarray, disparity: np.ndarray | None = None,
     """
     h, w = mask.shape
     if image is not None:
-        base = _to_bgr(image)
+        img = np.asarray(image)
+        if img.shape[:2] != (h, w) and img.dtype == np.uint8 and img.ndim == 2:
+            # a grey image is resized before it is made BGR: the same pixels (channels
+            # are resized alike), a third of the work
+            img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+        base = _to_bgr(img)
         if base.shape[:2] != (h, w):
             base = cv2.resize(base, (w, h), interpolation=cv2.INTER_AREA)
     elif disparity is not None:
         base = colour_disparity(disparity)
     else:
         base = np.zeros((h, w, 3), np.uint8)
-    out = base.astype(np.float32)
-    out[mask] = out[mask] * (1 - alpha) + np.array((0, 255, 0), np.float32) * alpha
-    return out.astype(np.uint8)
+    # The tint of every grey level, computed as a float32 blend of each pixel would
+    # (same expression, same types, stored as float32, truncated), then looked up: the
+    # same picture at a fraction of the cost (issue 14).
+    levels = np.arange(256, dtype=np.float32)[:, None]
+    blend = levels * (1 - alpha) + np.array((0, 255, 0), np.float32) * alpha
+    lut = blend.astype(np.float32).astype(np.uint8)
+    tinted = cv2.LUT(base, lut.reshape(256, 1, 3))
+    cv2.copyTo(tinted, np.ascontiguousarray(mask, dtype=bool).view(np.uint8), base)
+    return base
 
 
 def render(result: GroundResult, disparity: np.ndarray | None = None,
