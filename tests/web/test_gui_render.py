@@ -117,3 +117,55 @@ def test_png_is_lossless():
     img = np.random.default_rng(0).integers(0, 256, (33, 47, 4), dtype=np.uint8)
     np.testing.assert_array_equal(cv2.imdecode(np.frombuffer(encode(img, "png"), np.uint8),
                                                cv2.IMREAD_UNCHANGED), img)
+
+
+def _reference_colormap(a, w, h):
+    """The rule written out plainly: decimate, valid pixels, turbo, checkerboard."""
+    small = cv2.resize(a, (w, h), interpolation=cv2.INTER_NEAREST).astype(np.float32)
+    valid = valid_pixels(small)
+    lo, hi = float(small[valid].min()), float(small[valid].max())
+    span = hi - lo if hi > lo else 1.0
+    norm = cv2.convertScaleAbs(small, alpha=255.0 / span, beta=-lo * 255.0 / span)
+    img = cv2.applyColorMap(norm, cv2.COLORMAP_TURBO)
+    img[~valid] = checkerboard(h, w)[~valid]
+    return img, (lo, hi)
+
+
+def test_scaled_down_map_matches_the_plain_rule_and_buffers_change_nothing():
+    rng = np.random.default_rng(3)
+    a = (rng.random((768, 1028), np.float32) * 60).astype(np.float32)
+    a[:, :90] = -10                                   # ELAS' invalid value
+    a[200:260, 300:420] = np.nan
+    a[500, :] = np.inf
+    b = a[::-1].copy()
+    want_a, range_a = _reference_colormap(a, 440, 329)
+    want_b, _ = _reference_colormap(b, 440, 329)
+    buffers: dict = {}
+    first = render(a, 440, 330, buffers=buffers)
+    np.testing.assert_array_equal(first.image[:329], want_a)
+    assert first.range == pytest.approx(range_a)
+    np.testing.assert_array_equal(render(a, 440, 330).image, first.image)  # no buffers: same
+    second = render(b, 440, 330, buffers=buffers)     # the same buffers, another value
+    np.testing.assert_array_equal(second.image[:329], want_b)
+    assert len(buffers) < 20
+
+
+def test_images_are_decimated_by_nearest_neighbour():
+    img = np.random.default_rng(4).integers(0, 256, (768, 1028, 3), dtype=np.uint8)
+    r = render(img, 440, 330, buffers={})
+    np.testing.assert_array_equal(
+        r.image, cv2.resize(img, (440, 329), interpolation=cv2.INTER_NEAREST))
+
+
+def test_mask_detection_of_large_images():
+    grey = np.random.default_rng(5).integers(0, 256, (768, 1028), dtype=np.uint8)
+    grey[0, 0] = 255
+    assert not is_mask(grey)
+    m = np.zeros((768, 1028), np.uint8)
+    m[100:300, 50:900] = 255
+    assert is_mask(m)
+    m[767, 1027] = 7                                  # one odd pixel the probe misses
+    assert not is_mask(m)
+    r = render(m > 0, 440, 330, buffers={})
+    assert r.kind == "mask" and r.image.shape == (329, 440, 4)
+    assert (r.image[100, 100] == MASK_TINT).all() and (r.image[0] == 0).all()

@@ -13,9 +13,12 @@ The rules (:func:`render`):
   whose negatives all have one value (ELAS' -10) -- are a grey checkerboard;
 * everything else (numbers, strings, small objects): its text, drawn into the image.
 
-Every image is scaled down first (area averaging by the whole factor, then linear for
-the rest; nearest for float maps, so that invalid values do not bleed) to at most
-``max_width`` x ``max_height``, so colour-mapping and overlays touch only those pixels.
+Every value is scaled down FIRST, by decimation (nearest neighbour: the cheapest scaling,
+and invalid values of a map do not bleed into valid ones) to at most ``max_width`` x
+``max_height`` -- the size the page shows -- so that colour-mapping, overlays and encoding
+touch only those pixels. A caller that renders the same viewport again passes the same
+``buffers`` dict: the small arrays are then reused instead of allocated each frame (the
+image returned is valid until the next render with those buffers).
 
 Examples
 --------
@@ -79,23 +82,37 @@ def _scale(shape: tuple[int, ...], max_w: int, max_h: int) -> tuple[int, int]:
     return max(1, round(w * f)), max(1, round(h * f))
 
 
-def _resize(img: np.ndarray, size: tuple[int, int], nearest: bool = False) -> np.ndarray:
+def _buffer(buffers: dict | None, name: str, shape: tuple[int, ...], dtype: Any) -> np.ndarray:
+    """A scratch array: reused from ``buffers`` (per caller) when its shape and type fit."""
+    if buffers is None:
+        return np.empty(shape, dtype)
+    key = (name, shape, np.dtype(dtype).str)
+    buf = buffers.get(key)
+    if buf is None:
+        if len(buffers) > 32:   # a viewport whose size keeps changing: start afresh
+            buffers.clear()
+        buf = buffers[key] = np.empty(shape, dtype)
+    return buf
+
+
+#: dtypes cv2.resize decimates as they are (others go through numpy indexing).
+_CV_DEPTHS = frozenset(np.dtype(t) for t in (np.uint8, np.int8, np.uint16, np.int16, np.int32,
+                                             np.float32, np.float64))
+
+
+def _resize(img: np.ndarray, size: tuple[int, int], buffers: dict | None = None,
+            name: str = "small") -> np.ndarray:
+    """``img`` decimated (nearest neighbour) to ``size`` = (w, h); ``img`` itself if it fits."""
     if (img.shape[1], img.shape[0]) == size:
         return img
-    if nearest:
-        return cv2.resize(img, size, interpolation=cv2.INTER_NEAREST)
-    # area averaging by the whole factor k first (OpenCV's fast integer path, a few rows
-    # and columns cropped), then linear for the rest (< 2x): ~5x cheaper than INTER_AREA
-    # at a fractional factor, within a few grey levels of it
-    h, w = img.shape[:2]
-    k = int(min(w / size[0], h / size[1]))
-    if k >= 2:
-        img = cv2.resize(img[:h // k * k, :w // k * k], (w // k, h // k),
-                         interpolation=cv2.INTER_AREA)
-        if (img.shape[1], img.shape[0]) == size:
-            return img
-        return cv2.resize(img, size, interpolation=cv2.INTER_LINEAR)
-    return cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+    w, h = size
+    if img.dtype in _CV_DEPTHS and img.ndim in (2, 3) and (img.ndim == 2 or img.shape[2] <= 4):
+        out = _buffer(buffers, name, (h, w) + img.shape[2:], img.dtype)
+        got = cv2.resize(img, size, dst=out, interpolation=cv2.INTER_NEAREST)
+        return got
+    rows = (np.arange(h) * (img.shape[0] / h)).astype(np.intp)
+    cols = (np.arange(w) * (img.shape[1] / w)).astype(np.intp)
+    return np.take(np.take(img, rows, axis=0), cols, axis=1)
 
 
 def is_mask(a: np.ndarray) -> bool:
@@ -104,8 +121,15 @@ def is_mask(a: np.ndarray) -> bool:
         return True
     if a.dtype != np.uint8 or a.ndim != 2 or a.size == 0:
         return False
-    top = int(a.max())
-    return top in (0, 1) or (top == 255 and not np.any((a != 0) & (a != 255)))
+    top = int(cv2.minMaxLoc(a)[1])
+    if top in (0, 1):
+        return True
+    if top != 255:
+        return False
+    probe = a[::8, ::8]   # an image (not 0/255 only) nearly always shows it in a sample
+    if np.any((probe != 0) & (probe != 255)):
+        return False
+    return not np.any((a != 0) & (a != 255))
 
 
 def valid_pixels(a: np.ndarray) -> np.ndarray:
@@ -137,40 +161,67 @@ def _turbo_luts() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tuple(np.ascontiguousarray(bgr[:, 0, c]) for c in range(3))
 
 
-def turbo(norm: np.ndarray) -> np.ndarray:
-    """``cv2.applyColorMap(norm, cv2.COLORMAP_TURBO)`` of a 2-D uint8 array, cheaper."""
-    return cv2.merge([cv2.LUT(norm, lut) for lut in _turbo_luts()])
+def turbo(norm: np.ndarray, out: np.ndarray | None = None,
+          buffers: dict | None = None) -> np.ndarray:
+    """``cv2.applyColorMap(norm, cv2.COLORMAP_TURBO)`` of a 2-D uint8 array, cheaper
+    (written into ``out``, an ``HxWx3`` uint8 array, when given)."""
+    planes = [cv2.LUT(norm, lut, dst=_buffer(buffers, f"turbo{i}", norm.shape, np.uint8))
+              for i, lut in enumerate(_turbo_luts())]
+    if out is None:
+        return cv2.merge(planes)
+    got = cv2.merge(planes, dst=out)
+    if got is not out:   # OpenCV had to allocate (out not contiguous): copy it in
+        out[...] = got
+    return out
 
 
-def colormap(a: np.ndarray, max_w: int, max_h: int) -> Rendered:
+def _valid_range(small: np.ndarray, buffers: dict | None) -> \
+        tuple[np.ndarray | None, int, float, float]:
+    """(valid mask as 0/1 uint8 or None when all pixels are valid, how many are valid, lo,
+    hi) of a float32 map, by the rule of :func:`valid_pixels`, in a few OpenCV passes."""
+    valid = _buffer(buffers, "valid", small.shape, np.uint8)
+    np.isfinite(small, out=valid.view(np.bool_))
+    n = cv2.countNonZero(valid)
+    if n == 0:
+        return valid, 0, 0.0, 0.0
+    mask = None if n == small.size else valid
+    lo, hi, _, _ = cv2.minMaxLoc(small, mask)
+    if lo < 0 <= hi:   # negatives and valid non-negatives: a sentinel if all negatives are lo
+        rest = cv2.compare(small, lo, cv2.CMP_NE, dst=_buffer(buffers, "rest", small.shape,
+                                                                np.uint8))
+        if mask is not None:
+            cv2.bitwise_and(rest, mask, dst=rest)   # 255 & 1: valid and not lo, as 0/1
+        lo2 = cv2.minMaxLoc(small, rest)[0]
+        if lo2 >= 0:
+            mask, lo = rest, lo2
+            n = cv2.countNonZero(rest)
+    return mask, n, float(lo), float(hi)
+
+
+def colormap(a: np.ndarray, max_w: int, max_h: int, buffers: dict | None = None) -> Rendered:
     """A numeric 2-D array colour-mapped over its valid range, with a colour bar."""
     # scale down first (nearest, on the raw values), so that everything after it touches
     # only the viewport's pixels
-    if a.dtype == np.float32:
-        small = _resize(a, _scale(a.shape, max_w, max_h), nearest=True)
-    else:
-        w, h = _scale(a.shape, max_w, max_h)
-        rows = (np.arange(h) * (a.shape[0] / h)).astype(np.intp)
-        cols = (np.arange(w) * (a.shape[1] / w)).astype(np.intp)
-        small = a[rows[:, None], cols[None, :]].astype(np.float32)
-    valid = valid_pixels(small)
+    small = _resize(a, _scale(a.shape, max_w, max_h), buffers)
+    if small.dtype != np.float32:
+        f32 = _buffer(buffers, "f32", small.shape, np.float32)
+        f32[...] = small
+        small = f32
     h, w = small.shape
-    valid_u8 = valid.view(np.uint8)
-    n_valid = cv2.countNonZero(valid_u8)
-    all_valid = n_valid == valid.size
-    if n_valid:   # cv2.minMaxLoc: one pass, no temporaries, GIL released
-        lo, hi, _, _ = cv2.minMaxLoc(small, None if all_valid else valid_u8)
-        lo, hi = float(lo), float(hi)
-    else:
-        lo = hi = 0.0
+    invalid_mask, n_valid, lo, hi = _valid_range(small, buffers)
     span = hi - lo if hi > lo else 1.0
     # (v - lo) * 255 / span, saturated to uint8 in OpenCV (no Python-side temporaries)
-    norm = cv2.convertScaleAbs(small, alpha=255.0 / span, beta=-lo * 255.0 / span)
-    img = turbo(norm)
-    if not all_valid:
-        cv2.copyTo(checkerboard(h, w), cv2.bitwise_not(valid_u8) & 1, img)   # GIL released
-    bar = _colour_bar(w, lo, hi, n_valid / valid.size if valid.size else 0.0)
-    return Rendered("colormap", np.vstack([img, bar]), describe(a), (lo, hi), a.shape)
+    norm = cv2.convertScaleAbs(small, _buffer(buffers, "norm", (h, w), np.uint8),
+                               alpha=255.0 / span, beta=-lo * 255.0 / span)
+    out = _buffer(buffers, "out", (h + BAR_HEIGHT, w, 3), np.uint8)
+    img = out[:h]
+    turbo(norm, img, buffers)
+    if invalid_mask is not None:   # the checkerboard where the mask is 0 (GIL released)
+        inv = cv2.compare(invalid_mask, 0, cv2.CMP_EQ,
+                          dst=_buffer(buffers, "invalid", (h, w), np.uint8))
+        cv2.copyTo(checkerboard(h, w), inv, img)
+    out[h:] = _colour_bar(w, lo, hi, n_valid / small.size if small.size else 0.0)
+    return Rendered("colormap", out, describe(a), (lo, hi), a.shape)
 
 
 @functools.lru_cache(maxsize=16)
@@ -182,30 +233,43 @@ def _bar_ramp(w: int) -> np.ndarray:
 
 
 def _colour_bar(w: int, lo: float, hi: float, valid_fraction: float) -> np.ndarray:
+    return _bar(w, f"{lo:.4g}", f"{hi:.4g}", f"valid {100 * valid_fraction:.0f}%")
+
+
+@functools.lru_cache(maxsize=64)
+def _bar(w: int, left: str, right: str, mid: str) -> np.ndarray:
+    """The colour bar with its texts (cached: a map's range often repeats frame to frame)."""
     bar = np.zeros((BAR_HEIGHT, w, 3), np.uint8)
     bar[:8] = _bar_ramp(w)
     font, s = cv2.FONT_HERSHEY_SIMPLEX, 0.35
-    left, right = f"{lo:.4g}", f"{hi:.4g}"
     cv2.putText(bar, left, (2, 19), font, s, (255, 255, 255), 1, cv2.LINE_AA)
     (tw, _), _ = cv2.getTextSize(right, font, s, 1)
     cv2.putText(bar, right, (max(0, w - tw - 2), 19), font, s, (255, 255, 255), 1, cv2.LINE_AA)
-    mid = f"valid {100 * valid_fraction:.0f}%"
     (mw, _), _ = cv2.getTextSize(mid, font, s, 1)
     if mw + 60 < w:
         cv2.putText(bar, mid, ((w - mw) // 2, 19), font, s, (200, 200, 200), 1, cv2.LINE_AA)
+    bar.flags.writeable = False
     return bar
 
 
-def mask_overlay(a: np.ndarray, max_w: int, max_h: int) -> Rendered:
+def mask_overlay(a: np.ndarray, max_w: int, max_h: int,
+                 buffers: dict | None = None) -> Rendered:
     """A mask as RGBA: set pixels tinted (:data:`MASK_TINT`), the rest transparent."""
-    m = np.asarray(a).astype(bool) if a.dtype != np.bool_ else a
-    if m.ndim == 3:
-        m = m.any(axis=2)
-    small = _resize(m.astype(np.uint8) * 255, _scale(m.shape, max_w, max_h)) >= 128
-    out = np.zeros((*small.shape, 4), np.uint8)
-    out[small] = MASK_TINT
-    return Rendered("mask", out, f"{describe(a)} mask, {100 * m.mean():.0f}% set", None,
-                    a.shape)
+    if a.ndim == 3:
+        a2 = a.any(axis=2)
+    else:
+        a2 = a
+    m = a2.view(np.uint8) if a2.dtype == np.bool_ else a2
+    if m.dtype != np.uint8:
+        m = (m != 0).view(np.uint8)
+    share = cv2.countNonZero(m) / m.size if m.size else 0.0
+    small = _resize(m, _scale(m.shape, max_w, max_h), buffers)
+    out = _buffer(buffers, "out", (*small.shape, 4), np.uint8)
+    on = cv2.compare(small, 0, cv2.CMP_NE, dst=_buffer(buffers, "on", small.shape, np.uint8))
+    planes = [cv2.bitwise_and(on, t, dst=_buffer(buffers, f"tint{i}", small.shape, np.uint8))
+              for i, t in enumerate(MASK_TINT)]
+    got = cv2.merge(planes, dst=out)
+    return Rendered("mask", got, f"{describe(a)} mask, {100 * share:.0f}% set", None, a.shape)
 
 
 def text_image(text: str, max_w: int) -> np.ndarray:
@@ -221,7 +285,7 @@ def text_image(text: str, max_w: int) -> np.ndarray:
 
 
 def render(value: Any, max_width: int = 640, max_height: int = 480,
-           mode: str | None = None) -> Rendered:
+           mode: str | None = None, buffers: dict | None = None) -> Rendered:
     """Render ``value`` as a viewport shows it (rules in the module docstring).
 
     Parameters
@@ -233,6 +297,9 @@ def render(value: Any, max_width: int = 640, max_height: int = 480,
     mode : str, optional
         Force one of :data:`KINDS` instead of choosing by the value ("mask" on a
         float map: its valid pixels; "colormap" on uint8: its values).
+    buffers : dict, optional
+        Scratch arrays to reuse between renders of one viewport (the caller keeps the
+        dict and renders with it one value at a time); the returned image may live in it.
     """
     if isinstance(value, np.ndarray) and value.size and value.dtype.kind in "biuf":
         a = value
@@ -242,18 +309,18 @@ def render(value: Any, max_width: int = 640, max_height: int = 480,
                                                                and a.shape[2] in (3, 4)))
         if mode == "mask" and a.ndim in (2, 3):
             return mask_overlay(a if a.dtype.kind in "bu" else valid_pixels(a), max_width,
-                                max_height)
+                                max_height, buffers)
         if mode in (None, "mask") and a.ndim == 2 and is_mask(a):
-            return mask_overlay(a, max_width, max_height)
+            return mask_overlay(a, max_width, max_height, buffers)
         if mode in (None, "image") and image_like:
-            return Rendered("image", _resize(a, _scale(a.shape, max_width, max_height)),
-                            describe(a), None, a.shape)
+            return Rendered("image", _resize(a, _scale(a.shape, max_width, max_height),
+                                             buffers), describe(a), None, a.shape)
         if a.ndim == 2 and a.dtype != np.bool_:
-            return colormap(a, max_width, max_height)
+            return colormap(a, max_width, max_height, buffers)
         if a.ndim == 3 and a.shape[2] in (3, 4) and mode != "text":
-            img = np.clip(a, 0, 255).astype(np.uint8) if a.dtype != np.uint8 else a
-            return Rendered("image", _resize(img, _scale(a.shape, max_width, max_height)),
-                            describe(a), None, a.shape)
+            small = _resize(a, _scale(a.shape, max_width, max_height), buffers)
+            img = np.clip(small, 0, 255).astype(np.uint8) if small.dtype != np.uint8 else small
+            return Rendered("image", img, describe(a), None, a.shape)
     text = describe(value)
     return Rendered("text", text_image(text, max_width), text)
 
@@ -264,7 +331,12 @@ _PNG = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PN
         cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB]
 
 
-def encode(img: np.ndarray, fmt: str = "png", quality: int = 80) -> bytes:
+#: JPEG quality of the viewports: plenty for a live view, and smaller frames to send and
+#: decode (the encoding time barely depends on it).
+JPEG_QUALITY = 70
+
+
+def encode(img: np.ndarray, fmt: str = "png", quality: int = JPEG_QUALITY) -> bytes:
     """PNG (fast compression) or JPEG bytes of a BGR/BGRA uint8 image."""
     if fmt == "png":
         ok, buf = cv2.imencode(".png", img, _PNG)
