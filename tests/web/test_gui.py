@@ -175,7 +175,8 @@ def test_a_value_is_rendered_once_per_size_and_encoded_once_per_format(tmp_path,
     monkeypatch.setattr(gui_render, "render", counting_render)
     monkeypatch.setattr(gui_render, "encode", counting_encode)
     with pictures(tmp_path) as s:
-        app = gui.GuiApp(s, fps=1e9)       # no frame-rate limit: only the caching counts
+        # no frame-rate limit and no render budget: only the caching counts
+        app = gui.GuiApp(s, fps=1e9, render_share=1e9)
         try:
             v = app.view("p", "outDisp")
             s.step()
@@ -193,6 +194,46 @@ def test_a_value_is_rendered_once_per_size_and_encoded_once_per_format(tmp_path,
             assert int(newer[1]["X-BVS-Seq"]) > int(first[1]["X-BVS-Seq"])
         finally:
             app.close()
+
+
+def test_the_render_budget_lowers_a_costly_views_frame_rate(tmp_path):
+    from bvs.web import gui
+    from bvs.web.gui_budget import MIN_FPS
+
+    with pictures(tmp_path) as s:
+        app = gui.GuiApp(s, render_share=1e-9)      # any real render costs more than this
+        clock = [100.0]
+        app.budget.clock = lambda: clock[0]
+        try:
+            v = app.view("p", "outDisp")
+            s.step()
+            key = ("p", "outDisp", "jpg", None, 64, 48)
+            app.budget.asked(key, v.tap.seq)
+            first = app.frame(v, "jpg", None, 64, 48)
+            assert app.budget.fps(key) == MIN_FPS and app.budget.cost(key) > 0
+            assert app.next_frame_at(v, "jpg", None, 64, 48) == pytest.approx(100 + 1 / MIN_FPS)
+            s.step()
+            clock[0] += 1.0                          # a newer value, but within the period
+            assert app.frame(v, "jpg", None, 64, 48) == first
+            clock[0] += 1.5                          # past it: the newest value is rendered
+            newer = app.frame(v, "jpg", None, 64, 48)
+            assert int(newer[1]["X-BVS-Seq"]) > int(first[1]["X-BVS-Seq"])
+            report = app.budget.report(lambda k: f"{k[0]}.{k[1]}")
+            assert report["limited"] and report["fps"] == {"p.outDisp": MIN_FPS}
+        finally:
+            app.close()
+
+
+def test_views_report_their_frame_rate_and_the_budget(gui):
+    from bvs.web.gui import RENDER_SHARE
+
+    s, srv, c = gui
+    s.step(2)
+    r = c.get("/api/view/t/out.png")
+    assert r.status_code == 200 and float(r.headers["x-bvs-fps"]) == 10
+    budget = c.get("/api/system").json()["gui"]["budget"]
+    assert budget["share"] == RENDER_SHARE and budget["fps"] == {"t.out": 10.0}
+    assert budget["used"] >= 0 and budget["limited"] is False
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="per-thread nice: Linux")

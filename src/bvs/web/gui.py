@@ -50,6 +50,7 @@ from starlette.routing import Route
 from ..errors import BVSError
 from ..tap import Tap, TapTimeout, describe_system, jsonable, statistics
 from . import gui_render
+from .gui_budget import SHARE, RenderBudget
 from .pages import file_response, http_error, json_error, static_file
 from .security import json_body
 from .server import WebServer
@@ -69,6 +70,9 @@ STATS_RATE = 5.0
 IDLE_VIEW_S = 10.0
 #: Renders/encodings at once (more viewports wait for one of these, never the rounds).
 RENDER_THREADS = 2
+#: Share of one core the viewports' rendering may use; above it, frame rates go down
+#: (:mod:`bvs.web.gui_budget`).
+RENDER_SHARE = SHARE
 MAX_WAIT_S = 10.0
 MAX_COMMAND = 10_000
 #: Niceness of the server's threads (Linux): on a busy machine the rounds (ELAS' workers
@@ -133,6 +137,8 @@ class _View:
         self.frames: dict[tuple, tuple[int, float, bytes, dict[str, str]]] = {}
         #: (mode, w, h) -> (seq, Rendered): a PNG and a JPEG of one value render it once
         self.rendered: dict[tuple, tuple[int, gui_render.Rendered]] = {}
+        #: (mode, w, h) -> scratch arrays reused by every render of that size
+        self.buffers: dict[tuple, dict] = {}
         self.lock = threading.Lock()
         #: (sequence number awaited past, future) of requests waiting for a newer value;
         #: touched only in the server's event loop.
@@ -154,15 +160,20 @@ class GuiApp:
     on_quit : callable, optional
         Called (in a server thread) after the ``quit`` command; default: quit the
         system in a thread of its own.
+    render_share : float
+        Share of one core the viewports' rendering may use (:data:`RENDER_SHARE`);
+        beyond it their frame rates go down (see :mod:`bvs.web.gui_budget`).
     """
 
     def __init__(self, system: BVS, shell: Shell | None = None, fps: float = FPS,
-                 on_quit: Any = None, max_width: int = 640, max_height: int = 480) -> None:
+                 on_quit: Any = None, max_width: int = 640, max_height: int = 480,
+                 render_share: float = RENDER_SHARE) -> None:
         from ..shell.commands import Shell
 
         self.system = system
         self.shell = shell if shell is not None else Shell(system)
         self.fps = float(fps)
+        self.budget = RenderBudget(render_share, self.fps)
         self.max_width, self.max_height = max_width, max_height
         self.on_quit = on_quit if on_quit is not None else self._quit_system
         self.closing = False
@@ -180,16 +191,26 @@ class GuiApp:
 
     # -- views ----------------------------------------------------------------------------
 
+    def known_view(self, module_id: str, output: str) -> _View | None:
+        """The view of ``module_id.output`` if it is tapped and current (never blocks)."""
+        v = self.views.get((module_id, output))
+        if v is None:
+            return None
+        h = self.system.modules.get(module_id)
+        port = h.instance.outputs.get(output) if h is not None else None
+        if port is None or v.tap.port is not port or v.tap.closed:
+            return None
+        v.used = time.monotonic()
+        return v
+
     def view(self, module_id: str, output: str) -> _View:
         """The view of ``module_id.output`` (tapping it on first use); BVSError if unknown."""
         key = (module_id, output)
+        known = self.known_view(module_id, output)
+        if known is not None:
+            return known
         with self._views_lock:
             v = self.views.get(key)
-        h = self.system.modules.get(module_id)
-        port = h.instance.outputs.get(output) if h is not None else None
-        if v is not None and port is not None and v.tap.port is port and not v.tap.closed:
-            v.used = time.monotonic()
-            return v
         if v is not None:  # the module was unloaded (and maybe loaded again)
             self._drop(key, v)
         tap = self.system.tap(module_id, output)     # BVSError: no such module or output
@@ -218,25 +239,33 @@ class GuiApp:
 
     def frame(self, v: _View, fmt: str, mode: str | None, w: int, h: int) -> \
             tuple[bytes, dict[str, str]] | None:
-        """The encoded newest value of a view (None: no value yet); at most ``fps`` renders
-        a second per format and size, the newest frame only. A value is rendered once per
-        mode and size and encoded once per format too, however many viewports ask."""
+        """The encoded newest value of a view (None: no value yet). A frame kind (format,
+        mode, size) renders at most at the rate the render budget gives it (``fps`` when
+        rendering stays within its share of a core), the newest value only; in between,
+        the last frame is answered again. A value is rendered once per mode and size and
+        encoded once per format, however many viewports ask; the CPU time it took is
+        charged to the budget."""
         smp = v.tap.sample()
         if smp is None:
             return None
         key = (fmt, mode, w, h)
+        bkey = (v.tap.module_id, v.tap.output, *key)
         with v.lock:
             cached = v.frames.get(key)
-            now = time.monotonic()
-            if cached is not None and (cached[0] == smp.seq or now - cached[1] < 1 / self.fps):
+            now = self.budget.clock()
+            if cached is not None and (cached[0] == smp.seq
+                                       or now - cached[1] < self.budget.period(bkey)):
                 return cached[2], cached[3]
-            done = v.rendered.get((mode, w, h))
+            cpu0 = time.thread_time()
+            rkey = (mode, w, h)
+            done = v.rendered.get(rkey)
             if done is not None and done[0] == smp.seq:
                 r = done[1]
             else:
-                r = gui_render.render(smp.value, w, h, mode)
-                v.rendered[(mode, w, h)] = (smp.seq, r)
+                r = gui_render.render(smp.value, w, h, mode, v.buffers.setdefault(rkey, {}))
+                v.rendered[rkey] = (smp.seq, r)
             data = gui_render.encode(r.image, fmt)
+            self.budget.charge(bkey, time.thread_time() - cpu0)
             headers = {"X-BVS-Round": str(smp.round), "X-BVS-Seq": str(smp.seq),
                        "X-BVS-Stamp": "" if smp.stamp is None else str(smp.stamp),
                        "X-BVS-Kind": r.kind, "X-BVS-Text": urllib.parse.quote(r.text[:500]),
@@ -246,6 +275,22 @@ class GuiApp:
                        "X-BVS-Rendered": str(time.time_ns())}
             v.frames[key] = (smp.seq, now, data, headers)
             return data, headers
+
+    def cached_frame(self, v: _View, fmt: str, mode: str | None, w: int, h: int) -> \
+            tuple[bytes, dict[str, str]] | None:
+        """The frame already encoded for the view's newest value, if any (never blocks:
+        a second viewport of one output gets it without a trip to a worker thread)."""
+        cached = v.frames.get((fmt, mode, w, h))
+        if cached is not None and cached[0] == v.tap.seq:
+            return cached[2], cached[3]
+        return None
+
+    def next_frame_at(self, v: _View, fmt: str, mode: str | None, w: int, h: int) -> float:
+        """Time (the budget's clock) from which this frame kind may render again."""
+        cached = v.frames.get((fmt, mode, w, h))
+        if cached is None:
+            return 0.0
+        return cached[1] + self.budget.period((v.tap.module_id, v.tap.output, fmt, mode, w, h))
 
     def _frame_niced(self, v: _View, fmt: str, mode: str | None, w: int, h: int) -> \
             tuple[bytes, dict[str, str]] | None:
@@ -278,7 +323,8 @@ class GuiApp:
         def system(request: Request) -> Response:
             d = describe_system(self.system)
             d["gui"] = {"fps": self.fps, "stats_rate": STATS_RATE,
-                        "views": sorted(f"{m}.{o}" for m, o in list(self.views))}
+                        "views": sorted(f"{m}.{o}" for m, o in list(self.views)),
+                        "budget": self.budget.report(lambda k: f"{k[0]}.{k[1]}")}
             return JSONResponse(d)
 
         async def view(request: Request) -> Response:
@@ -297,24 +343,39 @@ class GuiApp:
             mode = q.get("mode") or None
             if mode is not None and mode not in gui_render.KINDS:
                 return json_error(400, f"mode must be one of {', '.join(gui_render.KINDS)}")
-            try:
-                v = await anyio.to_thread.run_sync(self.view, mid, out)
-            except TapTimeout as exc:  # a module stuck in execute(): try again later
-                return json_error(503, str(exc))
-            except BVSError as exc:
-                return json_error(404, str(exc))
-            if after >= 0 and wait > 0 and v.tap.seq <= after:
-                await self._wait_newer(v, after, wait)
-            if self._render_limiter is None:
-                self._render_limiter = anyio.CapacityLimiter(RENDER_THREADS)
-            lower_thread_priority()  # the event loop's thread
-            got = await anyio.to_thread.run_sync(self._frame_niced, v, fmt, mode, w, h,
-                                                 limiter=self._render_limiter)
+            v = self.known_view(mid, out)
+            if v is None:      # tapping happens between rounds: wait in a worker thread
+                try:
+                    v = await anyio.to_thread.run_sync(self.view, mid, out)
+                except TapTimeout as exc:  # a module stuck in execute(): try again later
+                    return json_error(503, str(exc))
+                except BVSError as exc:
+                    return json_error(404, str(exc))
+            bkey = (mid, out, fmt, mode, w, h)
+            self.budget.asked(bkey, v.tap.seq)
+            if after >= 0 and wait > 0:
+                clock = self.budget.clock
+                end = clock() + wait
+                if v.tap.seq <= after:
+                    await self._wait_newer(v, after, wait)
+                # the budget: hold the request until this frame kind may render again,
+                # rather than answer the old frame (the client would only ask again)
+                delay = min(self.next_frame_at(v, fmt, mode, w, h), end) - clock()
+                if delay > 0:
+                    await asyncio.sleep(delay)
+            got = self.cached_frame(v, fmt, mode, w, h)
+            if got is None:
+                if self._render_limiter is None:
+                    self._render_limiter = anyio.CapacityLimiter(RENDER_THREADS)
+                lower_thread_priority()  # the event loop's thread
+                got = await anyio.to_thread.run_sync(self._frame_niced, v, fmt, mode, w, h,
+                                                     limiter=self._render_limiter)
             if got is None:
                 return Response(status_code=204, headers={"Cache-Control": "no-store"})
             data, headers = got
             return Response(data, media_type="image/png" if fmt == "png" else "image/jpeg",
-                            headers={**headers, "Cache-Control": "no-store"})
+                            headers={**headers, "Cache-Control": "no-store",
+                                     "X-BVS-Fps": f"{self.budget.fps(bkey):.3g}"})
 
         async def command(request: Request) -> Response:
             body = json_body(request)
@@ -362,7 +423,7 @@ class GuiApp:
             if entry in v.waiters:
                 v.waiters.remove(entry)
 
-    async def _poll_views(self, tick: float = 0.005) -> None:
+    async def _poll_views(self, tick: float = 0.01) -> None:
         """Wake the requests whose view got a newer value; ends when none waits."""
         while not self.closing:
             with self._views_lock:
