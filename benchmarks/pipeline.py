@@ -21,8 +21,10 @@ process, side by side:
   ahead, by capture stamp).
 
 Per-module figures are the framework's statistics (``info.modules[id].total_ms /
-rounds``) over the measured rounds. The sample loops (``video.loop``), so the number
-of rounds does not depend on the number of frames.
+rounds``, wall clock) over the measured rounds, and each module's CPU time in its
+``execute()`` (its pool thread's clock, so load-independent up to cache effects).
+The sample loops (``video.loop``), so the number of rounds does not depend on the
+number of frames.
 
 Run: .venv/bin/python benchmarks/pipeline.py [--repeats 2] [--elas-threads N]
 (the sample is generated under data/pipeline by ``bvs sim`` when missing).
@@ -114,6 +116,22 @@ def _add_delta(acc: dict, before: dict, after: dict) -> None:
         acc[k] = acc.get(k, 0.0) + v - before.get(k, v)
 
 
+def _time_modules(system) -> dict[str, float]:
+    """Count each module's CPU seconds in execute() (its pool thread's clock, so waiting
+    for a core or the GIL is not counted, nor the capture's read-ahead and the writer's
+    threads: those are in the per-thread figures) into the returned dict, by module id."""
+    acc: dict[str, float] = {}
+    for h in system.control.handles():
+        def timed(run=h.execute, mid=h.instance.id):
+            t = time.thread_time()
+            try:
+                return run()
+            finally:
+                acc[mid] = acc.get(mid, 0.0) + time.thread_time() - t
+        h.execute = timed      # the handle's cached bound execute(), what the pools call
+    return acc
+
+
 def run_variant(conf: Path, sets: list[str], rounds: int, warmup: int, elas=None,
                 pairs: list | None = None, chunk: int = 4) -> dict:
     """Period (ms per round, wall clock), per-module ms per round (the framework's
@@ -128,8 +146,10 @@ def run_variant(conf: Path, sets: list[str], rounds: int, warmup: int, elas=None
     import bvs
 
     with bvs.BVS(config=str(conf), overrides=sets, log=False) as system:
+        module_cpu = _time_modules(system)
         system.step(warmup)                 # ELAS compiles / loads its cache, files open
         before = {m: (s.total_ms, s.rounds) for m, s in system.info.modules.items()}
+        cpu_before = dict(module_cpu)
         wall, alone, alone_cpu, ratios, done = 0.0, [], [], [], 0
         cpu, threads = 0.0, {}
         while done < rounds:
@@ -161,8 +181,11 @@ def run_variant(conf: Path, sets: list[str], rounds: int, warmup: int, elas=None
             t, r = before.get(m, (0.0, 0))
             mods[m] = (s.total_ms - t) / max(1, s.rounds - r)
         pools = {m: s.pool or "main" for m, s in system.info.modules.items()}
+        mods_cpu = {m: (v - cpu_before.get(m, 0.0)) * 1e3 / rounds
+                    for m, v in module_cpu.items()}
     med = statistics.median
     return {"period_ms": wall / rounds, "modules": mods, "pools": pools,
+            "modules_cpu_ms": mods_cpu,
             "cpu_ms": cpu * 1e3 / rounds,
             "threads_ms": {k: v * 1e3 / rounds for k, v in threads.items() if v > 0},
             "alone_ms": med(alone) if alone else float("nan"),
@@ -398,6 +421,22 @@ def _table(samples: dict, names: list[str]) -> None:
                               for k, v in th.items() if v >= 0.5)
             print(f"| {n} | {'on' if sub else 'off'} | {cpu:.1f} | {own:.1f} | {busiest:.1f} | "
                   f"{bound:.1f} | {bound / own:.2f} | {cells} |")
+    print()
+    print("CPU ms per module and round: CPU time of the module's execute() on its pool's")
+    print("thread (not waiting for a core); decoding ahead and encoding behind are the")
+    print("read/write threads' (bvs-read-cap, bvs-write-vid), ELAS' second thread is in")
+    print("'other' above.")
+    print()
+    print("| variant | subsampling | " + " | ".join(f"{m} CPU ms" for m in MODULES)
+          + " | read-ahead thread | writer thread |")
+    print("|---|---|" + "---|" * (len(MODULES) + 2))
+    for sub in (False, True):
+        for n in names:
+            rs = samples[(n, sub)]
+            cells = [f"{med(r['modules_cpu_ms'].get(m, 0.0) for r in rs):.2f}" for m in MODULES]
+            cells += [f"{med(r['threads_ms'].get(t, 0.0) for r in rs):.1f}"
+                      for t in ("bvs-read-cap", "bvs-write-vid")]
+            print(f"| {n} | {'on' if sub else 'off'} | " + " | ".join(cells) + " |")
     print()
     for sub in (False, True):
         gs = samples[("ground-outputs", sub)]
