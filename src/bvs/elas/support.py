@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ._simd import sad64
+from ._simd import copy16, sad64, sad64x4
 from ._workspace import buffer
 from .descriptor import BORDER
 
@@ -20,26 +20,140 @@ DIAGONALS = ((-2, -2), (2, -2), (-2, 2), (2, 2))
 _HUGE = np.int32(2**30)
 
 
-@nb.njit(nogil=True, cache=True, parallel=True)
-def _rows64(desc, step, nv, out):
-    """For each candidate row v = iv*step: the 64-byte diagonal descriptor of every u.
+@nb.njit(nogil=True, cache=True)
+def _row64(desc, v, out, c):
+    """Row v's 64-byte diagonal descriptors into ``out[c]`` (a (w, 64) scratch row).
 
-    Bytes 16k..16k+15 are the descriptor at ``DIAGONALS[k]``; 0 where that lies outside.
+    Bytes 16k..16k+15 of entry u are the descriptor at ``DIAGONALS[k]`` from (u, v).
+    Only the entries ``2 <= u <= w - 3`` are written (the searches read ``3 .. w - 4``);
+    the caller keeps ``2 <= v <= h - 3``.
     """
-    h, w, _ = desc.shape
-    for iv in nb.prange(nv):
-        v = iv * step
-        ok_row = iv >= 1 and v - 2 >= 0 and v + 2 <= h - 1
-        for u in range(w):
-            if not ok_row or u < 2 or u > w - 3:
-                for k in range(64):
-                    out[iv, u, k] = 0
-                continue
-            for k in range(16):
-                out[iv, u, k] = desc[v - 2, u - 2, k]
-                out[iv, u, 16 + k] = desc[v - 2, u + 2, k]
-                out[iv, u, 32 + k] = desc[v + 2, u - 2, k]
-                out[iv, u, 48 + k] = desc[v + 2, u + 2, k]
+    w = desc.shape[1]
+    up = (v - 2) * w * 16
+    down = (v + 2) * w * 16
+    o = c * w * 64
+    for u in range(2, w - 2):
+        at = o + u * 64
+        copy16(desc, up + (u - 2) * 16, out, at)
+        copy16(desc, up + (u + 2) * 16, out, at + 16)
+        copy16(desc, down + (u - 2) * 16, out, at + 32)
+        copy16(desc, down + (u + 2) * 16, out, at + 48)
+
+
+_H = 0x4000400040004000  # bit 14 of each 16-bit field of a sad64x4 result
+_ONES = 0x0001000100010001
+
+
+@nb.njit(nogil=True, cache=True, inline="always")
+def _scan_up(src, ia, dst, row, u, sign, lo, hi, threshold, reject, wmin, min1, min2, best):
+    """Fold the costs of disparities ``lo..hi``, ascending, into (min1, min2, best).
+
+    ``min1``, ``min2`` are the two least costs seen (with repeats) and ``best`` the
+    smallest disparity of cost ``min1``. Every disparity scanned before lies below
+    ``lo``, so a tie keeps the earlier (smaller) best. The costs come
+    four at a time (``sad64x4``); a group none of whose costs is below ``min2`` changes
+    nothing and is skipped. Returns (min1, min2, best, rejected): with ``reject``, a
+    cost ``c`` with ``threshold * c <= wmin`` rejects the match (see :func:`_search`).
+    """
+    lim = np.int64(min(min2, 16384)) * _ONES
+    d = lo
+    while d + 3 <= hi:
+        packed = sad64x4(src, ia, dst, row + (u + sign * d) * 64, sign * 64)
+        # a field c sets bit 14 of (c | 2^14) - m exactly when c >= m (c, m <= 2^14)
+        if ((packed | _H) - lim) & _H != _H:
+            for q in range(4):
+                c = (packed >> (16 * q)) & 0xFFFF
+                min2 = min(min2, max(min1, c))
+                if c < min1:
+                    best = d + q
+                min1 = min(min1, c)
+                if reject and threshold * c <= wmin:
+                    return min1, min2, best, True
+            lim = np.int64(min(min2, 16384)) * _ONES
+        d += 4
+    for dd in range(d, hi + 1):
+        c = sad64(src, ia, dst, row + (u + sign * dd) * 64)
+        min2 = min(min2, max(min1, c))
+        if c < min1:
+            best = dd
+        min1 = min(min1, c)
+        if reject and threshold * c <= wmin:
+            return min1, min2, best, True
+    return min1, min2, best, False
+
+
+@nb.njit(nogil=True, cache=True, inline="always")
+def _scan_down(src, ia, dst, row, u, sign, lo, hi, threshold, reject, wmin, min1, min2, best):
+    """:func:`_scan_up` for a range below every disparity scanned before, descending:
+    a tie moves ``best`` down. A group is skipped when all its costs exceed ``min1``
+    and none is below ``min2``."""
+    lim = np.int64(min(max(min1 + 1, min2), 16384)) * _ONES
+    d = hi
+    while d - 3 >= lo:
+        packed = sad64x4(src, ia, dst, row + (u + sign * d) * 64, -sign * 64)
+        if ((packed | _H) - lim) & _H != _H:
+            for q in range(4):
+                c = (packed >> (16 * q)) & 0xFFFF
+                min2 = min(min2, max(min1, c))
+                if c <= min1:
+                    best = d - q
+                min1 = min(min1, c)
+                if reject and threshold * c <= wmin:
+                    return min1, min2, best, True
+            lim = np.int64(min(max(min1 + 1, min2), 16384)) * _ONES
+        d -= 4
+    for dd in range(d, lo - 1, -1):
+        c = sad64(src, ia, dst, row + (u + sign * dd) * 64)
+        min2 = min(min2, max(min1, c))
+        if c <= min1:
+            best = dd
+        min1 = min(min1, c)
+        if reject and threshold * c <= wmin:
+            return min1, min2, best, True
+    return min1, min2, best, False
+
+
+@nb.njit(nogil=True, cache=True)
+def _search(src, dst, base, w, u, sign, dmin, dmax, threshold, wlo, whi, reject):
+    """:func:`_unique_match`, scanning the window ``[wlo, whi]`` first.
+
+    With ``reject``, the match is rejected as soon as a disparity outside the window
+    costs ``c`` with ``threshold * c <= wmin``, the least cost inside it: then either
+    the best lies outside the window, or it lies inside (``min1 = wmin``) and
+    ``threshold * min2 <= threshold * c <= min1`` fails the uniqueness test. So this is
+    for callers that reject a best disparity outside the window anyway. Without it, the
+    window only brings ``min2`` down early, so that fewer groups change anything. The
+    range below the window is scanned downwards, the one above upwards, so that of
+    equal costs the smallest disparity is the best, as in one ascending scan.
+    """
+    ia = base + u * 64
+    # the disparities whose target u + sign*d lies in [BORDER, w-1-BORDER], ascending
+    if sign < 0:
+        d0, d1 = max(dmin, u - (w - 1 - BORDER)), min(dmax, u - BORDER)
+    else:
+        d0, d1 = max(dmin, BORDER - u), min(dmax, w - 1 - BORDER - u)
+    if d1 - d0 + 1 < 10:
+        return -1
+    lo, hi = max(wlo, d0), min(whi, d1)
+    huge = np.int64(_HUGE)
+    if lo > hi:  # no window: one ascending scan
+        min1, min2, best, _ = _scan_up(src, ia, dst, base, u, sign, d0, d1, threshold,
+                                       False, huge, huge, huge, -1)
+    else:
+        min1, min2, best, _ = _scan_up(src, ia, dst, base, u, sign, lo, hi, threshold,
+                                       False, huge, huge, huge, -1)
+        wmin = min1
+        min1, min2, best, out = _scan_down(src, ia, dst, base, u, sign, d0, lo - 1,
+                                           threshold, reject, wmin, min1, min2, best)
+        if out:
+            return -1
+        min1, min2, best, out = _scan_up(src, ia, dst, base, u, sign, hi + 1, d1,
+                                         threshold, reject, wmin, min1, min2, best)
+        if out:
+            return -1
+    if min1 < threshold * min2:
+        return best
+    return -1
 
 
 @nb.njit(nogil=True, cache=True)
@@ -49,60 +163,58 @@ def _unique_match(src, dst, base, w, u, sign, dmin, dmax, threshold):
     Both are (rows, w, 64) arrays; ``base`` is the flat offset of the row. The targets
     are the pixels with a computed descriptor, ``BORDER <= u + sign*d <= w - 1 - BORDER``
     (reference behaviour; see :func:`candidate_grid`), and at least 10 of them are needed.
-    Unique means best < threshold * second-best (second-best over all other disparities).
+    Unique means best < threshold * second-best (second-best over all other disparities;
+    of equal costs the smallest disparity counts as the best).
     """
-    min1 = _HUGE
-    min2 = _HUGE
-    best = -1
-    ia = base + u * 64
-    # the disparities whose target u + sign*d lies in [BORDER, w-1-BORDER], ascending
-    if sign < 0:
-        d0, d1 = max(dmin, u - (w - 1 - BORDER)), min(dmax, u - BORDER)
-    else:
-        d0, d1 = max(dmin, BORDER - u), min(dmax, w - 1 - BORDER - u)
-    nvalid = max(0, d1 - d0 + 1)
-    for d in range(d0, d1 + 1):
-        c = sad64(src, ia, dst, base + (u + sign * d) * 64)
-        if c < min1:
-            min2 = min1
-            min1 = c
-            best = d
-        elif c < min2:
-            min2 = c
-    if nvalid < 10:
-        return -1
-    if min1 < threshold * min2:
-        return best
-    return -1
+    return _search(src, dst, base, w, u, sign, dmin, dmax, threshold, 1, 0, False)
+
+
+@nb.njit(nogil=True, cache=True)
+def _back_match(l64, r64, base, w, u, d, dmin, dmax, threshold, lr_threshold):
+    """Whether matching ``u - d`` back from the right row lands within ``lr_threshold``."""
+    if lr_threshold < 0:
+        return False
+    ur = u - d
+    # the window of accepted results first: it gives the early rejection (for a small one)
+    small = lr_threshold <= 8
+    lo, hi = (d - lr_threshold, d + lr_threshold) if small else (1, 0)
+    dr = _search(r64, l64, base, w, ur, 1, dmin, dmax, threshold, lo, hi, small)
+    return dr >= 0 and abs(d - dr) <= lr_threshold
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _candidates(l64, r64, tex_l, tex_r, step, nu, nv, dmin, dmax, threshold, min_texture,
-                lr_threshold):
+def _candidates(desc_l, desc_r, tex_l, tex_r, step, nu, nv, dmin, dmax, threshold, min_texture,
+                lr_threshold, l64, r64):
     h, w = tex_l.shape
     grid = np.full((nv, nu), -1, np.int32)
     grid[0, :] = 0  # never matched; they hold disparity 0 (see candidate_grid)
     grid[:, 0] = 0
-    for iv in nb.prange(1, nv):
-        v = iv * step
-        if v - 2 < 3 or v + 2 > h - 4:
-            continue
-        base = iv * w * 64
-        for iu in range(1, nu):
-            u = iu * step
-            if u - 2 < 3 or u + 2 > w - 4:
+    nchunk = l64.shape[0]
+    # chunk c takes the rows 1 + c, 1 + c + nchunk, ... with its own scratch rows
+    for c in nb.prange(nchunk):
+        base = c * w * 64
+        for iv in range(1 + c, nv, nchunk):
+            v = iv * step
+            if v - 2 < 3 or v + 2 > h - 4:
                 continue
-            if tex_l[v, u] < min_texture:
-                continue
-            d = _unique_match(l64, r64, base, w, u, -1, dmin, dmax, threshold)
-            if d < 0:
-                continue
-            ur = u - d
-            if tex_r[v, ur] < min_texture:
-                continue
-            dr = _unique_match(r64, l64, base, w, ur, 1, dmin, dmax, threshold)
-            if dr >= 0 and abs(d - dr) <= lr_threshold:
-                grid[iv, iu] = d
+            built = False
+            for iu in range(1, nu):
+                u = iu * step
+                if u - 2 < 3 or u + 2 > w - 4:
+                    continue
+                if tex_l[v, u] < min_texture:
+                    continue
+                if not built:
+                    _row64(desc_l, v, l64, c)
+                    _row64(desc_r, v, r64, c)
+                    built = True
+                d = _unique_match(l64, r64, base, w, u, -1, dmin, dmax, threshold)
+                if d < 0:
+                    continue
+                if tex_r[v, u - d] < min_texture:
+                    continue
+                if _back_match(l64, r64, base, w, u, d, dmin, dmax, threshold, lr_threshold):
+                    grid[iv, iu] = d
     return grid
 
 
@@ -133,13 +245,13 @@ def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
     step = params.candidate_stepsize
     h, w = tex_l.shape
     nu, nv = w // step, h // step
-    l64 = buffer("support_l64", (nv, w, 64), np.uint8)
-    r64 = buffer("support_r64", (nv, w, 64), np.uint8)
-    _rows64(desc_l, step, nv, l64)
-    _rows64(desc_r, step, nv, r64)
-    return _candidates(l64, r64, tex_l, tex_r, step, nu, nv, params.disp_min,
+    # scratch rows: a few per thread, so that every row's 64-byte descriptors stay in cache
+    nchunk = max(1, min(nv, 4 * nb.get_num_threads()))
+    l64 = buffer("support_l64", (nchunk, w, 64), np.uint8)
+    r64 = buffer("support_r64", (nchunk, w, 64), np.uint8)
+    return _candidates(desc_l, desc_r, tex_l, tex_r, step, nu, nv, params.disp_min,
                        params.disp_max, params.support_threshold, params.support_texture,
-                       params.lr_threshold)
+                       params.lr_threshold, l64, r64)
 
 
 @nb.njit(nogil=True, cache=True)
@@ -152,11 +264,14 @@ def _remove_inconsistent(grid, window, threshold, min_support):
             if d < 0:
                 continue
             count = 0
+            # stop counting at min_support: the point survives whatever follows
             for jv in range(max(0, iv - window), min(nv, iv + window + 1)):
                 for ju in range(max(0, iu - window), min(nu, iu + window + 1)):
                     e = g[jv, ju]
                     if e >= 0 and abs(d - e) <= threshold:
                         count += 1
+                if count >= min_support:
+                    break
             if count < min_support:
                 g[iv, iu] = -1
     return g
