@@ -380,8 +380,17 @@ function drawOverlay(vp) {
   }
 }
 
+function viewSize() {
+  // the size the page shows: VIEW_W x VIEW_H, less where the window is narrower, so the
+  // server never renders pixels the browser would only scale away
+  const room = ($("#viewports").clientWidth || VIEW_W) - 24;
+  const w = Math.max(160, Math.min(VIEW_W, Math.floor(room)));
+  return [w, Math.round(w * VIEW_H / VIEW_W)];
+}
+
 async function viewLoop(vp) {
-  const period = () => 1000 / (state.fps || 10);
+  // the server's render budget may give this viewport less than state.fps (X-BVS-Fps)
+  const period = () => 1000 / (vp.fps || state.fps || 10);
   while (vp.open && !state.quit) {
     const t0 = performance.now();
     let r;
@@ -389,7 +398,8 @@ async function viewLoop(vp) {
       // JPEG (cheaper to encode) once the value is known to be an image or a colour map;
       // PNG for masks (alpha) and text
       const ext = vp.kind === "image" || vp.kind === "colormap" ? "jpg" : "png";
-      r = await api(`/api/view/${encodeURIComponent(vp.mid)}/${encodeURIComponent(vp.out)}.${ext}?after=${vp.seq}&wait=2&w=${VIEW_W}&h=${VIEW_H}`);
+      const [w, h] = viewSize();
+      r = await api(`/api/view/${encodeURIComponent(vp.mid)}/${encodeURIComponent(vp.out)}.${ext}?after=${vp.seq}&wait=2&w=${w}&h=${h}`);
     } catch (e) {
       vp.info.textContent = "connection lost; retrying";
       await sleep(1000);
@@ -409,7 +419,10 @@ async function viewLoop(vp) {
       vp.box.dataset.kind = vp.kind;
       vp.box.classList.toggle("mask", vp.kind === "mask");
       vp.base.hidden = vp.kind !== "mask";
-      vp.info.textContent = `round ${vp.box.dataset.round} · #${vp.seq} · ${what}` + (range ? ` · range ${range}` : "");
+      vp.fps = Number(r.headers.get("X-BVS-Fps")) || state.fps;
+      vp.box.dataset.fps = String(vp.fps);
+      const slow = vp.fps < state.fps ? ` · ${fmt(vp.fps, 1)} fps (render budget)` : "";
+      vp.info.textContent = `round ${vp.box.dataset.round} · #${vp.seq} · ${what}` + (range ? ` · range ${range}` : "") + slow;
       vp.text.textContent = vp.kind === "text" ? what : "";
       vp.img.hidden = false;
       await new Promise((res) => { vp.img.onload = res; vp.img.onerror = res; drawOverlay(vp); if (vp.kind === "mask" && !vp.over.hidden) res(); });
