@@ -1,4 +1,5 @@
-"""bvs.elas.triangulation: Subdiv2D Delaunay (Qhull fallback) and the per-triangle planes."""
+"""bvs.elas.triangulation: the integer radial-sweep Delaunay (Subdiv2D / Qhull fallbacks) and the
+per-triangle planes."""
 
 from __future__ import annotations
 
@@ -51,11 +52,50 @@ def test_triangulation_with_coincident_right_positions_uses_the_first():
     _check_delaunay(triangulation.uv(pts, True), tris)
 
 
-def test_triangulation_falls_back_to_qhull(monkeypatch):
+def test_triangulation_falls_back_to_subdiv_then_qhull(monkeypatch):
     pts = _lattice_points(1)
+    monkeypatch.setattr(triangulation, "_sweep", lambda points, right: None)
+    _check_delaunay(triangulation.uv(pts), triangulation.triangulate(pts))
     monkeypatch.setattr(triangulation, "_subdiv", lambda xy: None)
-    tris = triangulation.triangulate(pts)
-    _check_delaunay(triangulation.uv(pts), tris)
+    _check_delaunay(triangulation.uv(pts), triangulation.triangulate(pts))
+
+
+def test_non_integer_positions_use_the_fallback():
+    pts = _lattice_points(3).astype(np.float64)
+    pts[:, 0] += 0.25
+    assert triangulation._sweep(pts, False) is None
+    _check_delaunay(triangulation.uv(pts), triangulation.triangulate(pts))
+
+
+def _coords(pts, tris, right=False):
+    xy = triangulation.uv(pts, right)
+    return sorted(tuple(sorted(map(tuple, xy[t].tolist()))) for t in tris)
+
+
+def test_cocircular_square_keeps_the_diagonal_running_up_right():
+    # a 5-px square: both splits are Delaunay; the rule keeps (5, 0)-(0, 5) (du * dv < 0)
+    for order in ([0, 1, 2, 3], [3, 2, 1, 0], [1, 3, 0, 2]):
+        pts = np.array([[0, 0, 0], [5, 0, 0], [0, 5, 0], [5, 5, 0]])[order]
+        tris = _coords(pts, triangulation.triangulate(pts))
+        assert tris == [((0, 0), (0, 5), (5, 0)), ((0, 5), (5, 0), (5, 5))], tris
+
+
+def test_cocircular_hole_keeps_the_vertical_diagonal():
+    # the four neighbours of a missing lattice point: diagonals (0, -5)-(0, 5) and
+    # (-5, 0)-(5, 0) are both axis-parallel; of those the smaller |du| wins
+    pts = np.array([[10, 5, 0], [5, 10, 0], [15, 10, 0], [10, 15, 0]])
+    tris = _coords(pts, triangulation.triangulate(pts))
+    assert tris == [((5, 10), (10, 5), (10, 15)), ((10, 5), (10, 15), (15, 10))], tris
+
+
+def test_triangulation_does_not_depend_on_the_point_order():
+    # co-circular quadruples get one split whatever order the points come in
+    for seed in range(4):
+        pts = _lattice_points(seed, n=600)
+        for right in (False, True):
+            ref = _coords(pts, triangulation.triangulate(pts, right), right)
+            perm = np.random.default_rng(seed).permutation(len(pts))
+            assert _coords(pts[perm], triangulation.triangulate(pts[perm], right), right) == ref
 
 
 def test_collinear_or_too_few_points_give_no_triangles():

@@ -2,14 +2,14 @@
 
 Geiger et al. 2010, sec. 3.2: the prior mean is "a piecewise linear function given by
 interpolating the disparities using the Delaunay triangulation" of the support points.
-The triangulation is OpenCV's incremental Delaunay (:class:`cv2.Subdiv2D`, Apache-2.0,
-already a dependency), 3-6x faster than Qhull (:class:`scipy.spatial.Delaunay`) on the
-lattice-like support points, where Qhull spends its time merging co-circular facets.
-Co-circular points (common: the points lie on a 5-px grid) may be split differently from
-the reference's (Triangle) by either library; reference/elas.md accepts any correct
-Delaunay triangulation, and the parity over both oracle sets is the same with either
-(docs/elas.md). A result that does not cover the points' convex hull exactly falls back
-to Qhull.
+Support points have integer positions, so the triangulation is this project's exact
+integer radial sweep (:mod:`._tri_delaunay`, ~6x faster than OpenCV's
+:class:`cv2.Subdiv2D` and ~10x faster than Qhull on the oracle pairs). Co-circular
+points (common: the points lie on a 5-px grid) have several Delaunay triangulations;
+reference/elas.md accepts any, and the sweep keeps a fixed one of the two diagonals
+(docs/elas.md gives the rule and its parity). Positions that are not integers (not made
+by the pipeline) go to ``Subdiv2D``, and a result of it that does not cover the points'
+convex hull exactly to Qhull (:class:`scipy.spatial.Delaunay`).
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ import cv2
 import numba as nb
 import numpy as np
 from scipy.spatial import Delaunay
+
+from . import _tri_delaunay
 
 #: the virtual outer triangle of Subdiv2D lies this many point-set spans away, so that
 #: the triangles along the convex hull are the Delaunay ones (10 or more suffice on the
@@ -42,6 +44,9 @@ def triangulate(points: np.ndarray, right: bool = False) -> np.ndarray:
     >>> triangulate(pts).shape
     (2, 3)
     """
+    tris = _sweep(points, right)
+    if tris is not None:
+        return tris
     xy = uv(points, right)
     if len(points) < 3 or np.linalg.matrix_rank(np.c_[xy, np.ones(len(xy))]) < 3:
         return np.zeros((0, 3), np.int64)
@@ -49,6 +54,17 @@ def triangulate(points: np.ndarray, right: bool = False) -> np.ndarray:
     if tris is None:
         return Delaunay(xy).simplices.astype(np.int64)
     return tris
+
+
+def _sweep(points: np.ndarray, right: bool) -> np.ndarray | None:
+    """The exact integer sweep of :mod:`._tri_delaunay`, or None where it does not apply
+    (non-integer or far-spread positions, or a point it found inside the hull)."""
+    if points.dtype.kind not in "iu" and not np.array_equal(points, np.rint(points)):
+        return None
+    x = points[:, 0].astype(np.int64)
+    if right:
+        x -= points[:, 2].astype(np.int64)
+    return _tri_delaunay.delaunay(x, points[:, 1].astype(np.int64))
 
 
 def _subdiv(xy: np.ndarray) -> np.ndarray | None:
