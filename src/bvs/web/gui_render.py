@@ -129,7 +129,7 @@ def is_mask(a: np.ndarray) -> bool:
     probe = a[::8, ::8]   # an image (not 0/255 only) nearly always shows it in a sample
     if np.any((probe != 0) & (probe != 255)):
         return False
-    return not np.any((a != 0) & (a != 255))
+    return cv2.countNonZero(cv2.inRange(a, 1, 254)) == 0
 
 
 def valid_pixels(a: np.ndarray) -> np.ndarray:
