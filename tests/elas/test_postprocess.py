@@ -14,6 +14,59 @@ SET2 = ("aloe_half", "cones_half") + tuple(
     for f in (30, 39))
 
 
+# --- speckle removal ------------------------------------------------------------------
+
+def _flood_fill_speckles(d, sim, size):
+    # the plain definition: 4-connected segments of valid neighbours within ``sim``
+    h, w = d.shape
+    out = d.copy()
+    seen = np.zeros(d.shape, bool)
+    for v0 in range(h):
+        for u0 in range(w):
+            if seen[v0, u0] or d[v0, u0] < 0:
+                continue
+            seen[v0, u0] = True
+            todo, members = [(v0, u0)], []
+            while todo:
+                v, u = todo.pop()
+                members.append((v, u))
+                for vv, uu in ((v - 1, u), (v + 1, u), (v, u - 1), (v, u + 1)):
+                    if 0 <= vv < h and 0 <= uu < w and not seen[vv, uu] and d[vv, uu] >= 0 \
+                            and abs(d[vv, uu] - d[v, u]) <= sim:
+                        seen[vv, uu] = True
+                        todo.append((vv, uu))
+            if len(members) < size:
+                for v, u in members:
+                    out[v, u] = -10
+    return out
+
+
+def test_speckle_runs_join_like_a_flood_fill():
+    # U shapes, spirals and noise: runs that meet only rows later still form one segment
+    rng = np.random.default_rng(4)
+    u_shape = np.full((8, 9), -10, np.float32)
+    u_shape[:, 0] = u_shape[:, 8] = u_shape[7, :] = 5       # 23 px, joined at the bottom
+    u_shape[0:6, 4] = 9                                       # 6 px island in the middle
+    maps = [u_shape]
+    for k in range(30):
+        d = rng.integers(-1, 4, (rng.integers(1, 25), rng.integers(1, 25))).astype(np.float32)
+        if k % 3 == 1:
+            d = np.cumsum(rng.integers(-1, 2, d.shape), axis=1).astype(np.float32)
+        if k % 3 == 2:
+            d[rng.random(d.shape) < 0.05] = np.nan
+            d[rng.random(d.shape) < 0.05] = np.inf
+        maps.append(d)
+    for d in maps:
+        for sim, size in ((1, 7), (0, 3), (0.5, 23), (2, 24)):
+            ours = postprocess.remove_speckles(d, sim, size)
+            with np.errstate(invalid="ignore"):
+                ref = _flood_fill_speckles(d, sim, size)
+            assert ours.tobytes() == ref.tobytes()
+    out = postprocess.remove_speckles(u_shape, 1, 23)
+    assert (out[:, 0] == 5).all() and (out[0:6, 4] == -10).all()
+    assert (postprocess.remove_speckles(u_shape, 1, 24) == -10).all()
+
+
 # --- gap interpolation ----------------------------------------------------------------
 
 def test_gap_interpolation_rules():

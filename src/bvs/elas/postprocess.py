@@ -54,48 +54,85 @@ def left_right_check(d1: np.ndarray, d2: np.ndarray, threshold: float,
     return (_lr(d1, d2, float(threshold), scale, -1.0), _lr(d2, d1, float(threshold), scale, 1.0))
 
 
+@nb.njit(nogil=True, cache=True, inline="always")
+def _root(parent, r):
+    # path halving
+    while parent[r] != r:
+        parent[r] = parent[parent[r]]
+        r = parent[r]
+    return r
+
+
 @nb.njit(nogil=True, cache=True)
-def _speckles(d, sim, size, seen, stack, members):
+def _speckles(d, sim, size, parent, start, length, total):
+    """Connected segments by runs: each row's runs of similar valid neighbours are
+    joined to the runs above them with union-find; runs of small segments are cleared."""
     h, w = d.shape
     out = d.copy()
-    seen[:] = False
-    for v0 in range(h):
-        for u0 in range(w):
-            if seen[v0, u0] or d[v0, u0] < 0:
+    labels = np.empty((2, w), np.int32)  # run of each pixel in this row and the one above
+    cur = labels[0]
+    prev = labels[1]
+    nr = 0
+    for v in range(h):
+        row = d[v]
+        u = 0
+        while u < w:
+            x = row[u]
+            if x < 0:
+                cur[u] = -1
+                u += 1
                 continue
-            seen[v0, u0] = True
-            top = 0
-            n = 0
-            stack[top] = v0 * w + u0
-            top += 1
-            while top > 0:
-                top -= 1
-                p = stack[top]
-                members[n] = p
-                n += 1
-                v = p // w
-                u = p - v * w
-                dp = d[v, u]
-                for k in range(4):
-                    if k == 0:
-                        vv, uu = v - 1, u
-                    elif k == 1:
-                        vv, uu = v + 1, u
-                    elif k == 2:
-                        vv, uu = v, u - 1
-                    else:
-                        vv, uu = v, u + 1
-                    if vv < 0 or vv >= h or uu < 0 or uu >= w or seen[vv, uu]:
-                        continue
-                    dq = d[vv, uu]
-                    if dq >= 0 and abs(dq - dp) <= sim:
-                        seen[vv, uu] = True
-                        stack[top] = vv * w + uu
-                        top += 1
-            if n < size:
-                for i in range(n):
-                    p = members[i]
-                    out[p // w, p % w] = INVALID
+            # a pixel that is not negative is a segment member; NaN joins nothing
+            r = nr
+            nr += 1
+            parent[r] = r
+            start[r] = v * w + u
+            u0 = u
+            cur[u] = r
+            u += 1
+            while u < w:
+                y = row[u]
+                if not (y >= 0 and x >= 0 and abs(y - x) <= sim):
+                    break
+                cur[u] = r
+                x = y
+                u += 1
+            length[r] = u - u0
+        if v > 0:
+            up = d[v - 1]
+            la = -1
+            lb = -1
+            for u in range(w):
+                a = cur[u]
+                b = prev[u]
+                if a < 0 or b < 0 or (a == la and b == lb):
+                    continue
+                p = row[u]
+                q = up[u]
+                if p >= 0 and q >= 0 and abs(p - q) <= sim:
+                    la = a
+                    lb = b
+                    ra = _root(parent, a)
+                    rb = _root(parent, b)
+                    if ra != rb:  # the older run is the root
+                        if ra < rb:
+                            parent[rb] = ra
+                        else:
+                            parent[ra] = rb
+        cur, prev = prev, cur
+    # segment sizes at the roots (a root precedes its members), then clear small ones
+    for r in range(nr):
+        total[r] = 0
+    for r in range(nr):
+        rr = _root(parent, r)
+        parent[r] = rr
+        total[rr] += length[r]
+    flat = out.ravel()
+    for r in range(nr):
+        if total[parent[r]] < size:
+            s0 = start[r]
+            for k in range(s0, s0 + length[r]):
+                flat[k] = INVALID
     return out
 
 
@@ -103,18 +140,22 @@ def speckle_scratch(shape: tuple[int, int], key: int = 0) -> tuple[np.ndarray, .
     """This thread's scratch arrays for :func:`remove_speckles` of a map of ``shape``
     (``key`` tells apart maps processed at the same time, e.g. in a helper thread)."""
     n = shape[0] * shape[1]
-    return (buffer(f"speckle_seen_{key}", shape, np.bool_),
-            buffer(f"speckle_stack_{key}", (n,), np.int32),
-            buffer(f"speckle_members_{key}", (n,), np.int32))
+    return (buffer(f"speckle_parent_{key}", (n,), np.int32),
+            buffer(f"speckle_start_{key}", (n,), np.int32),
+            buffer(f"speckle_length_{key}", (n,), np.int32),
+            buffer(f"speckle_total_{key}", (n,), np.int32))
 
 
 def remove_speckles(d: np.ndarray, sim_threshold: float, size: int,
                     scratch: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
     """Stage 11: invalidate 4-connected segments smaller than ``size`` pixels.
 
-    Neighbours belong to one segment when their disparities differ by at most
-    ``sim_threshold``. ``scratch`` (from :func:`speckle_scratch`) is kept between calls:
-    fresh pages cost more than the flood fill itself.
+    Neighbours belong to one segment when both are valid and their disparities differ by
+    at most ``sim_threshold``. The segments are found from runs: horizontal runs of
+    such neighbours, joined to the runs above with union-find (the same segments as a
+    flood fill, at a fraction of its memory traffic). ``scratch`` (from
+    :func:`speckle_scratch`) is kept between calls: fresh pages cost more than the
+    labelling itself.
 
     Examples
     --------
@@ -123,8 +164,8 @@ def remove_speckles(d: np.ndarray, sim_threshold: float, size: int,
     [3.0, 3.0, -10.0, 3.0, 3.0]
     """
     d = np.ascontiguousarray(d, np.float32)
-    seen, stack, members = scratch if scratch is not None else speckle_scratch(d.shape)
-    return _speckles(d, float(sim_threshold), int(size), seen, stack, members)
+    parent, start, length, total = scratch if scratch is not None else speckle_scratch(d.shape)
+    return _speckles(d, float(sim_threshold), int(size), parent, start, length, total)
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
