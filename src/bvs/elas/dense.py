@@ -85,22 +85,36 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
            radius, prior, match_texture, sub, border, max_slope, out):
     h, w, _ = src.shape
     oh, ow = out.shape
-    steep = np.empty(planes.shape[0], np.bool_)
+    # ptab[0, d - d_p + radius]: the prior of a plane candidate; ptab[1]: none (steep plane)
+    ptab = np.zeros((2, 2 * radius + 1), np.int64)
+    for o in range(2 * radius + 1):
+        ptab[0, o] = prior[abs(o - radius)]
+    steep = np.empty(planes.shape[0], np.int64)
     for t in range(planes.shape[0]):
         # the same plane in the other image's columns u' = u + sign*d has slope a / (1 + sign*a)
         a = planes[t, 0]
         den = 1.0 + sign * a
         steep[t] = abs(a) >= max_slope or den == 0.0 or abs(a / den) >= max_slope
+    step = sign * 16  # bytes from the target of disparity d to that of d + 1
+    # matched pixels: border <= u < w - border, i.e. ou in [oa, ob)
+    oa = min(ow, (border + sub - 1) // sub)
+    ob = max(oa, min(ow, (w - border + sub - 1) // sub))
     for ov in nb.prange(oh):
         v = ov * sub
         row = v * w
+        gv = v // grid_size
         for ou in range(ow):
             out[ov, ou] = -10.0
+        # the pixel's cell column gu (gu * grid_size <= u < gend), kept without a division
+        gu = (oa * sub) // grid_size
+        gend = (gu + 1) * grid_size
+        for ou in range(oa, ob):
             u = ou * sub
+            while u >= gend:
+                gu += 1
+                gend += grid_size
             t = tri[v, u]
-            if t < 0 or u < border or u >= w - border:
-                continue
-            if match_texture > 0 and tex[v, u] < match_texture:
+            if t < 0 or (match_texture > 0 and tex[v, u] < match_texture):
                 continue
             ia = (row + u) * 16
             best = np.int64(1) << 40
@@ -110,31 +124,39 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
             dp = int(planes[t, 0] * np.float32(u) + planes[t, 1] * np.float32(v) + planes[t, 2])
             lo = max(dmin, dp - radius)
             hi = min(dmax, dp + radius)
-            gu = u // grid_size
-            gv = v // grid_size
-            ncand = 0
-            cell = 0
+            # with d >= 0 and border <= u < w - border, the match target u + sign*d stays
+            # inside [border, w - border) exactly for d <= dtop
+            dtop = u - border if sign < 0 else w - border - 1 - u
             if gu < gw and gv < gh:
+                # the grid candidates (ascending) below the plane window, then those above
+                # it: the ones inside it are tested once, with the prior, below
                 cell = gv * gw + gu
                 ncand = counts[cell]
-            # with d >= 0 and border <= u < w - border, the match target u + sign*d stays
-            # inside [border, w - border) exactly for d <= dtop; candidates are ascending
-            dtop = u - border if sign < 0 else w - border - 1 - u
-            for k in range(ncand):
-                d = cand[cell, k]
-                if d > dtop:
-                    break
-                if lo <= d <= hi:  # tested below, with the prior
-                    continue
-                c = np.int64(sad16(src, ia, dst, (row + u + sign * d) * 16))
-                if c < best:
-                    best = c
-                    bd = d
-            use_prior = not steep[t]
+                k = 0
+                below = min(lo - 1, dtop)
+                while k < ncand:
+                    d = cand[cell, k]
+                    if d > below:
+                        break
+                    c = sad16(src, ia, dst, ia + d * step)
+                    if c < best:
+                        best = c
+                        bd = d
+                    k += 1
+                while k < ncand and cand[cell, k] <= hi:
+                    k += 1
+                while k < ncand:
+                    d = cand[cell, k]
+                    if d > dtop:
+                        break
+                    c = sad16(src, ia, dst, ia + d * step)
+                    if c < best:
+                        best = c
+                        bd = d
+                    k += 1
+            pt = steep[t]
             for d in range(lo, min(hi, dtop) + 1):
-                c = np.int64(sad16(src, ia, dst, (row + u + sign * d) * 16))
-                if use_prior:
-                    c += prior[abs(d - dp)]
+                c = sad16(src, ia, dst, ia + d * step) + ptab[pt, d - dp + radius]
                 if c < best:
                     best = c
                     bd = d
