@@ -198,6 +198,7 @@ def _candidates(desc_l, desc_r, tex_l, tex_r, step, nu, nv, dmin, dmax, threshol
             if v - 2 < 3 or v + 2 > h - 4:
                 continue
             built = False
+            guess = -1  # the last forward match in this row: its disparities go first
             for iu in range(1, nu):
                 u = iu * step
                 if u - 2 < 3 or u + 2 > w - 4:
@@ -208,9 +209,14 @@ def _candidates(desc_l, desc_r, tex_l, tex_r, step, nu, nv, dmin, dmax, threshol
                     _row64(desc_l, v, l64, c)
                     _row64(desc_r, v, r64, c)
                     built = True
-                d = _unique_match(l64, r64, base, w, u, -1, dmin, dmax, threshold)
+                if guess >= 0:
+                    d = _search(l64, r64, base, w, u, -1, dmin, dmax, threshold, guess - 3,
+                                guess + 4, False)
+                else:
+                    d = _unique_match(l64, r64, base, w, u, -1, dmin, dmax, threshold)
                 if d < 0:
                     continue
+                guess = d
                 if tex_r[v, u - d] < min_texture:
                     continue
                 if _back_match(l64, r64, base, w, u, d, dmin, dmax, threshold, lr_threshold):
