@@ -177,6 +177,35 @@ def test_median_temporary_map_starts_at_zero():
     assert (out[:, 2] == 40).all() and (out[3:17, 3] == 7).all()
 
 
+def _median_by_sorting(d, r=3):
+    # the rule written out: per pass, the median (index m // 2 of the sorted valid taps)
+    h, w = d.shape
+    tmp = np.zeros_like(d)
+    for v in range(r, h - r):
+        for u in range(w):
+            win = d[v, u - r:u + r + 1]
+            ok = d[v, u] >= 0 and r <= u < w - r
+            tmp[v, u] = np.sort(win[win >= 0])[(win >= 0).sum() // 2] if ok else d[v, u]
+    out = d.copy()
+    for v in range(r, h - r):
+        for u in range(r, w - r):
+            win = tmp[v - r:v + r + 1, u]
+            if d[v, u] >= 0:
+                out[v, u] = np.sort(win[win >= 0])[(win >= 0).sum() // 2]
+    return out
+
+
+def test_median_sorting_network_picks_the_sorted_valid_median():
+    # the 7-tap filter runs a branch-free sorting network with invalid taps as +inf
+    rng = np.random.default_rng(5)
+    for k in range(20):
+        d = (rng.integers(0, 16, (rng.integers(7, 24), rng.integers(7, 24))) / 2).astype(
+            np.float32)
+        d[rng.random(d.shape) < (0.1 if k % 2 else 0.5)] = -10
+        assert postprocess.median(d).tobytes() == _median_by_sorting(d).tobytes()
+        assert postprocess.median(d, 5).tobytes() == _median_by_sorting(d, 2).tobytes()
+
+
 # --- against the oracle's intermediate maps (no matching involved) ----------------------
 
 def _diag(shared, pair, what):

@@ -245,44 +245,55 @@ _LO, _HI = AMEAN_TAPS
 
 @nb.njit(nogil=True, cache=True, inline="always")
 def _amean_taps(src, i, step, c, near, far):
-    # branch-free; the taps are summed in order and an invalid one adds exactly 0
-    sw = 0.0
+    # branch-free; the taps are summed in order and an invalid one adds exactly 0. The
+    # weights (0, 1, 2) and their compares are exact in single precision (16 lanes); the
+    # sum stays double, as the reference's
+    sw = np.float32(0.0)
     s = 0.0
     for k in range(_LO, _HI + 1):
         x = src[i + k * step]
         delta = abs(x - c)
-        wgt = (((1.0 if delta < near else 0.0) + (1.0 if delta < far else 0.0))
-               * (1.0 if x >= 0 else 0.0))
+        wgt = np.float32((delta < near) + (delta < far)) if x >= 0 else np.float32(0.0)
         sw += wgt
-        s += wgt * x
+        s += wgt * np.float64(x)
     return sw, s
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _amean(d, near, far, border):
     h, w = d.shape
+    near = np.float32(near)
+    far = np.float32(far)
     flat = d.ravel()
     tmp = np.empty_like(d)
     tflat = tmp.ravel()
+    # each row written once (no separate initialisation pass)
     for v in nb.prange(h):
-        for u in range(w):
-            tmp[v, u] = 0.0 if d[v, u] >= 0 else d[v, u]
-        if border <= v < h - border:
-            for u in range(-_LO, w - _HI):
-                i = v * w + u
-                c = flat[i]
-                sw, s = _amean_taps(flat, i, 1, c, near, far)
-                if c >= 0:
-                    tflat[i] = s / sw if sw > 0 else c
-    out = d.copy()
+        i0 = v * w
+        lo, hi = (-_LO, w - _HI) if border <= v < h - border else (w, w)
+        for u in range(min(lo, w)):
+            c = flat[i0 + u]
+            tflat[i0 + u] = 0.0 if c >= 0 else c
+        for u in range(lo, hi):
+            c = flat[i0 + u]
+            sw, s = _amean_taps(flat, i0 + u, 1, c, near, far)
+            tflat[i0 + u] = (s / sw if sw > 0 else c) if c >= 0 else c
+        for u in range(max(hi, lo), w):
+            c = flat[i0 + u]
+            tflat[i0 + u] = 0.0 if c >= 0 else c
+    out = np.empty_like(d)
     oflat = out.ravel()
-    for v in nb.prange(-_LO, h - _HI):
-        for u in range(border, w - border):
-            i = v * w + u
-            c = tflat[i]
-            sw, s = _amean_taps(tflat, i, w, c, near, far)
-            if c >= 0:
-                oflat[i] = s / sw if sw > 0 else c
+    for v in nb.prange(h):
+        i0 = v * w
+        lo, hi = (border, w - border) if -_LO <= v < h - _HI else (w, w)
+        for u in range(min(lo, w)):
+            oflat[i0 + u] = flat[i0 + u]
+        for u in range(lo, hi):
+            c = tflat[i0 + u]
+            sw, s = _amean_taps(tflat, i0 + u, w, c, near, far)
+            oflat[i0 + u] = (s / sw if sw > 0 else c) if c >= 0 else flat[i0 + u]
+        for u in range(max(hi, lo), w):
+            oflat[i0 + u] = flat[i0 + u]
     return out
 
 
@@ -350,6 +361,89 @@ def _median(d, r):
     return out
 
 
+_INF = np.float32(np.inf)
+
+
+@nb.njit(nogil=True, cache=True, inline="always")
+def _cx(a, b):
+    return (a if a < b else b), (b if a < b else a)
+
+
+@nb.njit(nogil=True, cache=True, inline="always")
+def _median7(src, i, step):
+    """Median of the valid ones of 7 taps: invalid ones become +inf, a 16-comparator
+    sorting network (branch-free, so the pixel loop vectorises) puts the m valid values
+    first, and the one at m // 2 is the value the insertion sort of :func:`_median_at`
+    picks (m >= 1 where it is used)."""
+    x0 = src[i - 3 * step]
+    x1 = src[i - 2 * step]
+    x2 = src[i - step]
+    x3 = src[i]
+    x4 = src[i + step]
+    x5 = src[i + 2 * step]
+    x6 = src[i + 3 * step]
+    m = (np.int32(x0 >= 0) + np.int32(x1 >= 0) + np.int32(x2 >= 0) + np.int32(x3 >= 0)
+         + np.int32(x4 >= 0) + np.int32(x5 >= 0) + np.int32(x6 >= 0))
+    x0 = x0 if x0 >= 0 else _INF
+    x1 = x1 if x1 >= 0 else _INF
+    x2 = x2 if x2 >= 0 else _INF
+    x3 = x3 if x3 >= 0 else _INF
+    x4 = x4 if x4 >= 0 else _INF
+    x5 = x5 if x5 >= 0 else _INF
+    x6 = x6 if x6 >= 0 else _INF
+    x0, x6 = _cx(x0, x6)
+    x2, x3 = _cx(x2, x3)
+    x4, x5 = _cx(x4, x5)
+    x0, x2 = _cx(x0, x2)
+    x1, x4 = _cx(x1, x4)
+    x3, x6 = _cx(x3, x6)
+    x0, x1 = _cx(x0, x1)
+    x2, x5 = _cx(x2, x5)
+    x3, x4 = _cx(x3, x4)
+    x1, x2 = _cx(x1, x2)
+    x4, x6 = _cx(x4, x6)
+    x2, x3 = _cx(x2, x3)
+    x4, x5 = _cx(x4, x5)
+    x1, x2 = _cx(x1, x2)
+    x3, x4 = _cx(x3, x4)
+    x5, x6 = _cx(x5, x6)
+    k = m // 2
+    out = x0
+    out = x1 if k == 1 else out
+    out = x2 if k == 2 else out
+    out = x3 if k == 3 else out
+    return out
+
+
+@nb.njit(nogil=True, cache=True, parallel=True)
+def _median_7(d):
+    # _median for 7 taps (the reference's), with the sorting network
+    r = 3
+    h, w = d.shape
+    flat = d.ravel()
+    tmp = np.zeros_like(d)
+    tflat = tmp.ravel()
+    for v in nb.prange(r, h - r):
+        i0 = v * w
+        for u in range(min(r, w)):
+            tflat[i0 + u] = flat[i0 + u]
+        for u in range(r, w - r):
+            c = flat[i0 + u]
+            m = _median7(flat, i0 + u, 1)
+            tflat[i0 + u] = c if c < 0 else m
+        for u in range(max(r, w - r), w):
+            tflat[i0 + u] = flat[i0 + u]
+    out = d.copy()
+    oflat = out.ravel()
+    for v in nb.prange(r, h - r):
+        i0 = v * w
+        for u in range(r, w - r):
+            c = flat[i0 + u]
+            m = _median7(tflat, i0 + u, w)
+            oflat[i0 + u] = m if c >= 0 else c
+    return out
+
+
 def median(d: np.ndarray, taps: int = 7) -> np.ndarray:
     """Stage 14: separable median (rows, then columns) over the valid pixels of a window.
 
@@ -370,4 +464,5 @@ def median(d: np.ndarray, taps: int = 7) -> np.ndarray:
     (4.0, 2.0, 4.0)
     """
     r = taps // 2
-    return _median(np.ascontiguousarray(d, np.float32), r)
+    d = np.ascontiguousarray(d, np.float32)
+    return _median_7(d) if r == 3 else _median(d, r)
