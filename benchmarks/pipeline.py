@@ -36,6 +36,7 @@ import argparse
 import glob
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -282,7 +283,7 @@ def main(argv=None) -> int:
                         conf = layout_config(conf, Path(tmp), name.split("+")[0], *layout)
                     if mem:
                         conf, extra = memory_config(conf, Path(tmp), data, min(n_frames, 12))
-                        sets += extra
+                        sets = [x for x in sets if not x.startswith("video.")] + extra
                     if a.elas_threads >= 0:
                         sets.append(f"elas.threads={a.elas_threads}")
                     r = run_variant(conf, sets, a.rounds, a.warmup, elas, pairs, a.chunk)
@@ -373,6 +374,8 @@ def memory_config(conf: Path, tmp: Path, data: Path, n: int) -> tuple[Path, list
                  right=np.stack([cv2.imread(f"{b}R.png", cv2.IMREAD_GRAYSCALE) for b in names]))
     out = tmp / f"mem-{conf.name}"
     text = conf.read_text().replace("cap(CaptureCV.video)", "cap(MemoryCapture.memory)")
+    # the capture's [video] section has no reader now (the config check would say so)
+    text = re.sub(r"^\[video\]\n(?:(?!\[).*\n?)*", "", text, flags=re.M)
     out.write_text(text)
     return out, [f"bvs.modulePath={tmp}", f"memory.frames={tmp / 'frames.npz'}"]
 
