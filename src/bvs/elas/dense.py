@@ -26,14 +26,30 @@ import numpy as np
 from ._simd import sad16
 
 
+@nb.njit(nogil=True, cache=True, inline="always")
+def _cross(u, pa, qa, pb, qb, lo, hi):
+    """(lo, hi) widened by where column u meets the edge (pa, qa)-(pb, qb), if it does."""
+    if pa == pb:
+        if u == pa:
+            lo = min(lo, min(qa, qb))
+            hi = max(hi, max(qa, qb))
+    elif min(pa, pb) <= u <= max(pa, pb):
+        q = qa + (qb - qa) * (u - pa) / (pb - pa)
+        lo = min(lo, q)
+        hi = max(hi, q)
+    return lo, hi
+
+
 @nb.njit(nogil=True, cache=True)
-def _rasterize(verts, triangles, out):
-    """Index of the triangle that covers each pixel (-1: none; later triangles win).
+def _rasterize(verts, triangles, sh, height, width, out):
+    """Index of the triangle covering each pixel (sub*ov, sub*ou) (-1: none; later win).
 
     Column u of a triangle covers the rows floor(lo) <= v < floor(hi) between its edges,
     for ceil(u_min) <= u < ceil(u_max) (the pixel rule measured on the oracle's hulls).
+    Only the columns and rows that are multiples of ``2**sh`` are computed.
     """
-    height, width = out.shape
+    oh, ow = out.shape
+    sub = 1 << sh  # (shifts, not divisions, in the loops)
     out[:] = -1
     for t in range(triangles.shape[0]):
         u0 = verts[triangles[t, 0], 0]
@@ -44,45 +60,43 @@ def _rasterize(verts, triangles, out):
         v2 = verts[triangles[t, 2], 1]
         ua = max(0, int(math.ceil(min(u0, min(u1, u2)))))
         ub = min(width - 1, int(math.ceil(max(u0, max(u1, u2)))) - 1)
-        for u in range(ua, ub + 1):
+        for ou in range((ua + sub - 1) >> sh, min(ow - 1, ub >> sh) + 1):
+            u = ou << sh
             lo = 1e30
             hi = -1e30
-            for e in range(3):
-                if e == 0:
-                    pa, qa, pb, qb = u0, v0, u1, v1
-                elif e == 1:
-                    pa, qa, pb, qb = u1, v1, u2, v2
-                else:
-                    pa, qa, pb, qb = u2, v2, u0, v0
-                if pa == pb:
-                    if u == pa:
-                        lo = min(lo, min(qa, qb))
-                        hi = max(hi, max(qa, qb))
-                elif min(pa, pb) <= u <= max(pa, pb):
-                    q = qa + (qb - qa) * (u - pa) / (pb - pa)
-                    lo = min(lo, q)
-                    hi = max(hi, q)
+            lo, hi = _cross(u, u0, v0, u1, v1, lo, hi)
+            lo, hi = _cross(u, u1, v1, u2, v2, lo, hi)
+            lo, hi = _cross(u, u2, v2, u0, v0, lo, hi)
             va = max(0, int(math.floor(lo + 1e-9)))
             vb = min(height - 1, int(math.floor(hi + 1e-9)) - 1)
-            for v in range(va, vb + 1):
-                out[v, u] = t
+            for ov in range((va + sub - 1) >> sh, min(oh - 1, vb >> sh) + 1):
+                out[ov, ou] = t
 
 
-def rasterize(verts, triangles, width: int, height: int, out=None) -> np.ndarray:
+def rasterize(verts, triangles, width: int, height: int, out=None, sub: int = 1) -> np.ndarray:
     """Index of the triangle that covers each pixel (-1: none; later triangles win).
 
     Column u of a triangle covers the rows floor(lo) <= v < floor(hi) between its edges,
     for ceil(u_min) <= u < ceil(u_max) (the pixel rule measured on the oracle's hulls).
+    With ``sub`` = 2 (subsampling) only the pixels that dense matching reads are computed:
+    the map is ``(height // 2, width // 2)`` and its pixel (i, j) is the pixel (2i, 2j).
+    ``out``, if given, is a C-contiguous int32 buffer of at least that many elements.
     """
-    if out is None:
-        out = np.empty((height, width), np.int32)
-    _rasterize(np.ascontiguousarray(verts, np.float64), np.ascontiguousarray(triangles), out)
+    oh, ow = height // sub, width // sub
+    if out is None or out.size < oh * ow:
+        out = np.empty((oh, ow), np.int32)
+    else:
+        out = out.reshape(-1)[:oh * ow].reshape(oh, ow)
+    if sub not in (1, 2):
+        raise ValueError(f"rasterize: sub must be 1 or 2, got {sub}")
+    _rasterize(np.ascontiguousarray(verts, np.float64), np.ascontiguousarray(triangles),
+               sub - 1, height, width, out)
     return out
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dmin, dmax,
-           radius, prior, match_texture, sub, border, max_slope, out):
+def _dense(src, dst, tex, tri, tsub, planes, cand, counts, gw, gh, grid_size, sign, dmin,
+           dmax, radius, prior, match_texture, sub, border, max_slope, out):
     h, w, _ = src.shape
     oh, ow = out.shape
     # ptab[0, d - d_p + radius]: the prior of a plane candidate; ptab[1]: none (steep plane)
@@ -113,7 +127,7 @@ def _dense(src, dst, tex, tri, planes, cand, counts, gw, gh, grid_size, sign, dm
             while u >= gend:
                 gu += 1
                 gend += grid_size
-            t = tri[v, u]
+            t = tri[ov * tsub, ou * tsub]
             if t < 0 or (match_texture > 0 and tex[v, u] < match_texture):
                 continue
             ia = (row + u) * 16
@@ -180,18 +194,27 @@ def dense_match(desc_src, desc_dst, tex_src, tri_map, plane_abc, grid_vector, pa
                 right: bool = False, out=None) -> np.ndarray:
     """Dense disparity map of one image (left, or right with ``right=True``).
 
-    ``tri_map`` gives each pixel's triangle, ``plane_abc`` each triangle's plane in this
-    image's coordinates. With ``subsampling`` only every second pixel and row is matched.
-    Pixels outside every triangle, or with texture below ``match_texture``, are -10.
+    ``tri_map`` gives each pixel's triangle (full size, or with ``subsampling`` the
+    half-size map of ``rasterize(..., sub=2)``), ``plane_abc`` each triangle's plane in
+    this image's coordinates. With ``subsampling`` only every second pixel and row is
+    matched. Pixels outside every triangle, or with texture below ``match_texture``, are -10.
     """
     radius = max(math.ceil(params.sigma * params.sradius), 2)
     sub = 2 if params.subsampling else 1
     h, w = tex_src.shape
     if out is None:
         out = np.empty((h // sub, w // sub), np.float32)
+    if tri_map.shape == (h, w):
+        tsub = sub
+    elif tri_map.shape == out.shape:
+        tsub = 1
+    else:
+        raise ValueError(f"dense_match: triangle map of shape {tri_map.shape}, expected "
+                         f"{(h, w)} or {out.shape}")
     cand, counts, gw, gh = grid_vector
-    _dense(desc_src, desc_dst, tex_src, tri_map, np.ascontiguousarray(plane_abc, np.float32),
-           cand, counts, gw, gh, params.grid_size, 1 if right else -1, params.disp_min,
-           params.disp_max, radius, prior_table(params, radius), params.match_texture, sub,
-           params.match_border, params.prior_max_slope, out)
+    _dense(desc_src, desc_dst, tex_src, tri_map, tsub,
+           np.ascontiguousarray(plane_abc, np.float32), cand, counts, gw, gh, params.grid_size,
+           1 if right else -1, params.disp_min, params.disp_max, radius,
+           prior_table(params, radius), params.match_texture, sub, params.match_border,
+           params.prior_max_slope, out)
     return out

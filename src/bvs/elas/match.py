@@ -157,7 +157,8 @@ def _side(pts, w, h, p, right_side, tri_buf):
     with t("grid vector"):
         gvec = grid.grid_vector(pts, w, h, p, right_side)
     with t("rasterisation"):
-        tri_map = dense.rasterize(triangulation.uv(pts, right_side), tris, w, h, tri_buf)
+        tri_map = dense.rasterize(triangulation.uv(pts, right_side), tris, w, h, tri_buf,
+                                  sub=2 if p.subsampling else 1)
     return (abc, gvec, tri_map), st
 
 
