@@ -122,3 +122,45 @@ def desc_block16(typingctx, du, dv, off, w, desc, tex):
 def desc_block64(typingctx, du, dv, off, w, desc, tex):
     """Descriptors and texture of the 64 pixels at flat offsets ``off .. off+63``."""
     return types.void(du, dv, types.int64, types.int64, desc, tex), _codegen(4)
+
+
+def _sobel_codegen(n):
+    def codegen(context, builder, signature, args):
+        img, off, w, du, dv = args
+        tys = signature.args
+        src = context.make_array(tys[0])(context, builder, img).data
+        v8, v16 = ir.VectorType(_I8, n), ir.VectorType(_I16, n)
+
+        def px(dy, dx):
+            idx = builder.add(off, builder.add(builder.mul(w, ir.Constant(_I64, dy)),
+                                               ir.Constant(_I64, dx)))
+            ptr = builder.bitcast(builder.gep(src, [idx]), v8.as_pointer())
+            return builder.zext(builder.load(ptr, align=1), v16)
+
+        def tap3(x, y, z):  # x + 2y + z
+            return builder.add(builder.add(x, z), builder.shl(y, ir.Constant(v16, [1] * n)))
+
+        a, b, c = px(-1, -1), px(-1, 0), px(-1, 1)
+        d, f = px(0, -1), px(0, 1)
+        g, h, i = px(1, -1), px(1, 0), px(1, 1)
+        rx = builder.sub(tap3(a, d, g), tap3(c, f, i))  # left minus right column
+        ry = builder.sub(tap3(a, b, c), tap3(g, h, i))  # top minus bottom row
+        lo, hi = ir.Constant(v16, [0] * n), ir.Constant(v16, [255] * n)
+        for r, out, k in ((rx, du, 3), (ry, dv, 4)):
+            m = builder.add(builder.ashr(r, ir.Constant(v16, [2] * n)),
+                            ir.Constant(v16, [128] * n))
+            m = builder.select(builder.icmp_signed("<", m, lo), lo, m)
+            m = builder.select(builder.icmp_signed(">", m, hi), hi, m)
+            dst = context.make_array(tys[k])(context, builder, out).data
+            ptr = builder.bitcast(builder.gep(dst, [off]), v8.as_pointer())
+            builder.store(builder.trunc(m, v8), ptr, align=1)
+        return context.get_dummy_value()
+    return codegen
+
+
+@intrinsic
+def sobel_block32(typingctx, img, off, w, du, dv):
+    """``clamp((r >> 2) + 128, 0, 255)`` of both 3x3 Sobel responses for the 32 pixels at
+    flat offsets ``off .. off+31`` of ``img`` (row width ``w``), into ``du`` and ``dv``:
+    9 shifted row loads, 16-bit arithmetic (|r| <= 1020)."""
+    return types.void(img, types.int64, types.int64, du, dv), _sobel_codegen(32)

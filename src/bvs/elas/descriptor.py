@@ -5,7 +5,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ._desc_simd import desc_block16, desc_block64
+from ._desc_simd import desc_block16, desc_block64, sobel_block32
 from ._workspace import buffer
 
 #: Sample offsets (du, dv) of the 12 horizontal-gradient bytes, then the 4 vertical ones.
@@ -34,7 +34,15 @@ def _sobel8(img, du, dv):
         dv[v, 0] = 128
         du[v, w - 1] = 128
         dv[v, w - 1] = 128
-        for u in range(1, w - 1):
+        u0 = 1
+        if w - 2 >= 32:  # 32 columns at a time, the last block overlapping
+            while u0 + 32 <= w - 1:
+                sobel_block32(img, v * w + u0, w, du, dv)
+                u0 += 32
+            if u0 < w - 1:
+                sobel_block32(img, v * w + w - 33, w, du, dv)
+                u0 = w - 1
+        for u in range(u0, w - 1):
             a = np.int32(img[v - 1, u - 1])
             b = np.int32(img[v - 1, u])
             c = np.int32(img[v - 1, u + 1])
