@@ -62,6 +62,11 @@ def test_speckle_runs_join_like_a_flood_fill():
             with np.errstate(invalid="ignore"):
                 ref = _flood_fill_speckles(d, sim, size)
             assert ours.tobytes() == ref.tobytes()
+        with np.errstate(invalid="ignore"):
+            ref = _flood_fill_speckles(d, 1, 7)
+        for bands in (1, 2, 5):  # rows labelled in bands at once, then joined at the seams
+            out = postprocess._speckles(d, 1.0, 7, *postprocess.speckle_scratch(d.shape), bands)
+            assert out.tobytes() == ref.tobytes()
     out = postprocess.remove_speckles(u_shape, 1, 23)
     assert (out[:, 0] == 5).all() and (out[0:6, 4] == -10).all()
     assert (postprocess.remove_speckles(u_shape, 1, 24) == -10).all()

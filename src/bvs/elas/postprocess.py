@@ -64,17 +64,19 @@ def _root(parent, r):
 
 
 @nb.njit(nogil=True, cache=True)
-def _speckles(d, sim, size, parent, start, length, total):
-    """Connected segments by runs: each row's runs of similar valid neighbours are
-    joined to the runs above them with union-find; runs of small segments are cleared."""
-    h, w = d.shape
-    out = d.copy()
+def _speckle_band(d, out, v0, v1, sim, parent, start, length, first, last):
+    """Runs of rows ``v0 .. v1-1`` (ids from ``v0 * w``: at most one per pixel), joined
+    to the runs above them; the band's rows are copied to ``out`` and the run labels of
+    its first and last row kept for the seams. Returns the number of runs."""
+    w = d.shape[1]
     labels = np.empty((2, w), np.int32)  # run of each pixel in this row and the one above
     cur = labels[0]
     prev = labels[1]
-    nr = 0
-    for v in range(h):
+    base = v0 * w
+    nr = base
+    for v in range(v0, v1):
         row = d[v]
+        out[v] = row
         u = 0
         while u < w:
             x = row[u]
@@ -98,41 +100,75 @@ def _speckles(d, sim, size, parent, start, length, total):
                 x = y
                 u += 1
             length[r] = u - u0
-        if v > 0:
-            up = d[v - 1]
-            la = -1
-            lb = -1
-            for u in range(w):
-                a = cur[u]
-                b = prev[u]
-                if a < 0 or b < 0 or (a == la and b == lb):
-                    continue
-                p = row[u]
-                q = up[u]
-                if p >= 0 and q >= 0 and abs(p - q) <= sim:
-                    la = a
-                    lb = b
-                    ra = _root(parent, a)
-                    rb = _root(parent, b)
-                    if ra != rb:  # the older run is the root
-                        if ra < rb:
-                            parent[rb] = ra
-                        else:
-                            parent[ra] = rb
+        if v > v0:
+            _join_rows(d[v], d[v - 1], cur, prev, sim, parent)
+        if v == v0:
+            first[:] = cur
+        if v == v1 - 1:
+            last[:] = cur
         cur, prev = prev, cur
-    # segment sizes at the roots (a root precedes its members), then clear small ones
-    for r in range(nr):
-        total[r] = 0
-    for r in range(nr):
-        rr = _root(parent, r)
-        parent[r] = rr
-        total[rr] += length[r]
+    return nr - base
+
+
+@nb.njit(nogil=True, cache=True, inline="always")
+def _join_rows(row, up, cur, prev, sim, parent):
+    la = -1
+    lb = -1
+    for u in range(row.shape[0]):
+        a = cur[u]
+        b = prev[u]
+        if a < 0 or b < 0 or (a == la and b == lb):
+            continue
+        p = row[u]
+        q = up[u]
+        if p >= 0 and q >= 0 and abs(p - q) <= sim:
+            la = a
+            lb = b
+            ra = _root(parent, a)
+            rb = _root(parent, b)
+            if ra != rb:  # the older run is the root
+                if ra < rb:
+                    parent[rb] = ra
+                else:
+                    parent[ra] = rb
+
+
+@nb.njit(nogil=True, cache=True, parallel=True)
+def _speckles(d, sim, size, parent, start, length, total, nbands):
+    """Connected segments by runs: each row's runs of similar valid neighbours are
+    joined to the runs above them with union-find, in ``nbands`` bands of rows at once
+    and then across the seams; the runs of small segments are cleared."""
+    h, w = d.shape
+    out = np.empty_like(d)
+    nbands = max(1, min(nbands, h))
+    bounds = np.empty(nbands + 1, np.int64)
+    for b in range(nbands + 1):
+        bounds[b] = h * b // nbands
+    counts = np.zeros(nbands, np.int64)
+    firsts = np.empty((nbands, w), np.int32)
+    lasts = np.empty((nbands, w), np.int32)
+    for b in nb.prange(nbands):
+        counts[b] = _speckle_band(d, out, bounds[b], bounds[b + 1], sim, parent, start,
+                                  length, firsts[b], lasts[b])
+    for b in range(1, nbands):
+        v = bounds[b]
+        _join_rows(d[v], d[v - 1], firsts[b], lasts[b - 1], sim, parent)
+    # segment sizes at the roots, then clear the small segments' runs
+    for b in range(nbands):
+        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
+            total[r] = 0
+    for b in range(nbands):
+        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
+            rr = _root(parent, r)
+            parent[r] = rr
+            total[rr] += length[r]
     flat = out.ravel()
-    for r in range(nr):
-        if total[parent[r]] < size:
-            s0 = start[r]
-            for k in range(s0, s0 + length[r]):
-                flat[k] = INVALID
+    for b in nb.prange(nbands):
+        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
+            if total[parent[r]] < size:
+                s0 = start[r]
+                for k in range(s0, s0 + length[r]):
+                    flat[k] = INVALID
     return out
 
 
@@ -165,7 +201,8 @@ def remove_speckles(d: np.ndarray, sim_threshold: float, size: int,
     """
     d = np.ascontiguousarray(d, np.float32)
     parent, start, length, total = scratch if scratch is not None else speckle_scratch(d.shape)
-    return _speckles(d, float(sim_threshold), int(size), parent, start, length, total)
+    return _speckles(d, float(sim_threshold), int(size), parent, start, length, total,
+                     nb.get_num_threads())
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
