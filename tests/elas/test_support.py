@@ -139,3 +139,30 @@ def test_remove_inconsistent_matches_the_plain_rule(min_support):
     grid[grid < 0] = -1
     got = support._remove_inconsistent(grid, 2, 2, min_support)
     np.testing.assert_array_equal(got, _ref_inconsistent(grid, 2, 2, min_support))
+
+
+def _ref_redundant(grid, window):
+    g = grid.copy()
+    nv, nu = g.shape
+    for vertical in (True, False):
+        for a in range(nu if vertical else nv):
+            for b in range(nv if vertical else nu):
+                iv, iu = (b, a) if vertical else (a, b)
+                d = g[iv, iu]
+                if d < 0:
+                    continue
+                line = g[:, iu] if vertical else g[iv, :]
+                i = iv if vertical else iu
+                sides = [line[max(0, i - window):i], line[i + 1:i + 1 + window]]
+                if all(((s >= 0) & (np.abs(s - d) <= 1)).any() for s in sides):
+                    g[iv, iu] = -1
+    return g
+
+
+@pytest.mark.parametrize("window", [1, 2, 5])
+def test_remove_redundant_matches_the_plain_rule(window):
+    rng = np.random.default_rng(window)
+    grid = rng.integers(-2, 6, (19, 27)).astype(np.int32)
+    grid[grid < 0] = -1
+    got = support._remove_redundant(grid, window, 1)
+    np.testing.assert_array_equal(got, _ref_redundant(grid, window))

@@ -328,6 +328,8 @@ def _remove_redundant(grid, window, threshold):
                             e = g[iv, iu + k]
                             if e >= 0 and abs(e - d) <= threshold:
                                 after = True
+                    if before and after:  # nothing further can change the outcome
+                        break
                 if before and after:
                     g[iv, iu] = -1
     return g
