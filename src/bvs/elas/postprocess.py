@@ -232,23 +232,48 @@ def _fill_line(line, n, width, extrapolate):
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _gaps(d, width, extrapolate):
     h, w = d.shape
-    out = d.copy()
+    out = np.empty_like(d)
     for v in nb.prange(h):
+        out[v] = d[v]
         _fill_line(out[v], w, width, extrapolate)
-    # columns in blocks of 16: gathered into contiguous lines, filled, scattered back
-    nblk = (w + 15) // 16
+    # columns: the rows are swept in order, keeping each column's last valid row, so that
+    # the map is read row by row (no transposition); the same fills as _fill_line's
+    nblk = (w + 63) // 64
     for b in nb.prange(nblk):
-        u0 = b * 16
-        u1 = min(w, u0 + 16)
-        lines = np.empty((u1 - u0, h), np.float32)
+        u0 = b * 64
+        n = min(w, u0 + 64) - u0
+        last = np.full(n, -1, np.int64)
+        first = np.full(n, -1, np.int64)
         for v in range(h):
-            for u in range(u0, u1):
-                lines[u - u0, v] = out[v, u]
-        for u in range(u0, u1):
-            _fill_line(lines[u - u0], h, width, extrapolate)
-        for v in range(h):
-            for u in range(u0, u1):
-                out[v, u] = lines[u - u0, v]
+            row = out[v]
+            for k in range(n):
+                x = row[u0 + k]
+                if x >= 0:
+                    lv = last[k]
+                    if lv >= 0 and 0 < v - lv - 1 <= width:
+                        a = out[lv, u0 + k]
+                        f = (a + x) / 2 if abs(a - x) < 3 else min(a, x)
+                        for j in range(lv + 1, v):
+                            out[j, u0 + k] = f
+                    last[k] = v
+        if extrapolate:
+            for k in range(n):  # as _fill_line's: the first that is not negative
+                if last[k] >= 0:
+                    fv = 0
+                    while out[fv, u0 + k] < 0:
+                        fv += 1
+                    first[k] = fv
+            for k in range(n):
+                lv = last[k]
+                if lv < 0:
+                    continue
+                fv = first[k]
+                x = out[fv, u0 + k]
+                for j in range(max(0, fv - width), fv):
+                    out[j, u0 + k] = x
+                x = out[lv, u0 + k]
+                for j in range(lv + 1, min(h, lv + 1 + width)):
+                    out[j, u0 + k] = x
     return out
 
 
