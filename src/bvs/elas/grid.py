@@ -6,13 +6,23 @@ import numba as nb
 import numpy as np
 
 
+@nb.njit(nogil=True, cache=True, inline="always")
+def _popcount(x):
+    # SWAR bit count (LLVM turns it into popcnt where there is one)
+    x = x - ((x >> np.uint64(1)) & np.uint64(0x5555555555555555))
+    x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
+    x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+    return (x * np.uint64(0x0101010101010101)) >> np.uint64(56)
+
+
 @nb.njit(nogil=True, cache=True)
 def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
     gw = max(1, -(-width // grid_size))  # a partial column of cells at the right counts
     gh = max(1, height // grid_size)  # a partial row at the bottom is none ...
     gh_points = -(-height // grid_size)  # ... but its points count for the row above
     nd = dmax - dmin + 1
-    have = np.zeros((gh_points, gw, nd), np.bool_)
+    nw = (nd + 63) // 64  # each cell's set of candidates: bit d - dmin of nw words
+    have = np.zeros((gh_points, gw, nw), np.uint64)
     for i in range(us.shape[0]):
         u = us[i]
         v = vs[i]
@@ -24,31 +34,33 @@ def _grid(us, vs, ds, width, height, grid_size, dmin, dmax):
             continue
         for d in range(ds[i] - 1, ds[i] + 2):
             if dmin <= d <= dmax:
-                have[gv, gu, d - dmin] = True
-    dil = np.zeros((gh, gw, nd), np.bool_)
+                k = d - dmin
+                have[gv, gu, k >> 6] |= np.uint64(1) << np.uint64(k & 63)
+    dil = np.zeros((gh, gw, nw), np.uint64)
     for gv in range(1, gh):  # the first row of cells gets no candidates
         for gu in range(gw):
             for jv in range(max(0, gv - 1), min(gh_points, gv + 2)):
                 for ju in range(max(0, gu - 1), min(gw, gu + 2)):
-                    for k in range(nd):
-                        if have[jv, ju, k]:
-                            dil[gv, gu, k] = True
+                    for k in range(nw):
+                        dil[gv, gu, k] |= have[jv, ju, k]
     counts = np.zeros(gh * gw, np.int32)
     for gv in range(gh):
         for gu in range(gw):
             n = 0
-            for k in range(nd):
-                if dil[gv, gu, k]:
-                    n += 1
+            for k in range(nw):
+                n += _popcount(dil[gv, gu, k])
             counts[gv * gw + gu] = n
     cand = np.zeros((gh * gw, max(1, counts.max())), np.int32)
     for gv in range(gh):
         for gu in range(gw):
             n = 0
-            for k in range(nd):
-                if dil[gv, gu, k]:
-                    cand[gv * gw + gu, n] = k + dmin
+            for k in range(nw):
+                x = dil[gv, gu, k]
+                while x:
+                    low = x & (~x + np.uint64(1))  # the lowest set bit: ascending d
+                    cand[gv * gw + gu, n] = k * 64 + _popcount(low - np.uint64(1)) + dmin
                     n += 1
+                    x ^= low
     return cand, counts, gw, gh
 
 
