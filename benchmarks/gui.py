@@ -46,7 +46,7 @@ import httpx
 import numpy as np
 
 import bvs
-from bvs.web import gui_render
+from bvs.web import gui, gui_render
 from bvs.web.gui import RENDER_SHARE, start_gui
 from bvs.web.gui_budget import allocate
 from bvs.web.gui_screenshot import figure_4_1_overrides
@@ -494,7 +494,12 @@ def main() -> None:
     ap.add_argument("--sample", type=Path, help="a 1028x768 bvs sim dataset to reuse")
     ap.add_argument("--rounds", type=int, help="figure 4.1 rounds per block (default 30)")
     ap.add_argument("--pairs", type=int, help="A/B pairs (default 10)")
+    ap.add_argument("--nice", type=int, help="niceness of the GUI server's threads "
+                    f"(default {gui.SERVER_NICE}, bvs.web.gui.SERVER_NICE)")
+    ap.add_argument("--only", choices=["fig41", "chain"], help="run only this A/B part")
     args = ap.parse_args()
+    if args.nice is not None:
+        gui.SERVER_NICE = args.nice
     q = args.quick
     rounds = args.rounds or (6 if q else 30)
     pairs = args.pairs or (2 if q else 10)
@@ -526,63 +531,81 @@ def main() -> None:
             generate(sample, videos=["sidewalk"], frames=4, scale=1.0, seed=0, supersample=1,
                      progress=False)
         conf = ROOT / "examples" / "ground_detection.conf"
-        with bvs.BVS(config=str(conf), overrides=figure_4_1_overrides(sample.resolve(),
-                                                                       Path(tmp)),
-                     log=False) as s:
-            values = fig41_values(s)
-            costs = render_costs(values, 20 if q else 60)
-            say("## 1. Render cost per frame (440x330, server's code path, median)", "",
-                "| output | value | kind | JPEG: thread / process CPU | PNG: thread / process "
-                "CPU | JPEG / PNG size | page asks |", "|---|---|---|---|---|---|---|")
-            for c in costs:
-                say(f"| {c['name']} | {c['what']} | {c['kind']} | {c['jpg'][0]:.2f} / "
-                    f"{c['jpg'][1]:.2f} ms | {c['png'][0]:.2f} / {c['png'][1]:.2f} ms | "
-                    f"{c['jpg_kib']:.0f} / {c['png_kib']:.0f} KiB | {c['page']} |")
-            page = {c["name"]: c[c["page"]][0] / 1e3 for c in costs
-                    if c["name"] in {v.replace("/", ".") for v in FIG41_VIEWS}}
-            per_s = sum(page.values()) * 10
-            pngs = {c["name"]: c["png"][0] / 1e3 for c in costs if c["name"] in page}
-            rates = allocate(pngs, RENDER_SHARE, 10.0)
-            say("", f"The 4 viewports as the page asks for them, at 10 fps: "
-                f"{100 * per_s:.1f} % of a core (render budget {100 * RENDER_SHARE:g} %): "
-                f"{'no viewport slowed' if per_s <= RENDER_SHARE else 'slowed'}; were "
-                f"they all PNG the budget would give "
-                + ", ".join(f"{k} {v:.1f} fps" for k, v in rates.items()) + ".", "")
-
-            say("## 2. Figure 4.1 at 1028x768 (examples/ground_detection.conf)", "")
-            s.step(3)
-            r = compare(s, FIG41_VIEWS, rounds, pairs, 1 if q else 3)
-            say(*overhead_lines(r, rounds, "figure 4.1", us=False))
-            med = _q(r["ratios"])[0] - 1
-            say("", f"Target <= 5 %: median {_pct(med)} -> "
-                f"{'met' if med <= 0.05 else 'NOT met'} in this run.", "")
-
-        say("## 3. Chain of 10 no-op modules (the first sends 1028x768 map, image, grey, "
-            "mask)", "")
-        chain_rounds = 20000 if q else 150000    # ~2 s blocks: several frames each
-        with _system(tmp, ["big(Big)"] + [f"n{i}(Noop)" for i in range(9)]) as s:
-            s.step(200)
-            r = compare(s, CHAIN_VIEWS, chain_rounds, 2 if q else 10, 1 if q else 2)
-        say(*overhead_lines(r, chain_rounds, "chain", us=True))
-        d = _q([(a["s"] - b["s"]) * 1e6 for a, b in zip(r["a"], r["b"])])[0]
-        say("", f"Target <= 20 us/round: median {d:+.2f} us -> "
-            f"{'met' if d <= 20 else 'NOT met'}.", "")
-
-        say("## 4. Viewport latency (1028x768 float32 map -> 440x330 frame, 20 values/s)",
-            "")
-        enc, client, n = latency(tmp, 2 if q else 5)
-        say(f"- send() -> encoded frame: median {enc:.1f} ms; send() -> HTTP client: median "
-            f"{client:.1f} ms ({n} frames)")
-        page_ms = browser_latency(tmp, 3 if q else 8)
-        if page_ms is None:
-            say("- send() -> shown in the page: no Chromium/playwright, not measured")
-        else:
-            say(f"- send() -> shown in headless Chromium (image loaded): median "
-                f"{page_ms[0]:.1f} ms ({page_ms[1]} frames)")
+        if args.only in (None, "fig41"):
+            fig41(args, conf, sample, tmp, rounds, pairs, say)
+        if args.only in (None, "chain"):
+            chain(tmp, q, say)
+        if args.only is None:
+            latencies(tmp, q, say)
     say("", f"Load average at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())}.",
         "", NOTES)
     if args.write:
         (ROOT / "benchmarks" / "RESULTS-gui.md").write_text("\n".join(out) + "\n")
+
+
+def fig41(args: argparse.Namespace, conf: Path, sample: Path, tmp: str, rounds: int,
+          pairs: int, say) -> None:
+    """Parts 1 and 2: render costs of the figure 4.1 outputs, then the A/B blocks."""
+    q = args.quick
+    with bvs.BVS(config=str(conf), overrides=figure_4_1_overrides(sample.resolve(),
+                                                                   Path(tmp)),
+                 log=False) as s:
+        values = fig41_values(s)
+        costs = render_costs(values, 20 if q else 60)
+        say("## 1. Render cost per frame (440x330, server's code path, median)", "",
+            "| output | value | kind | JPEG: thread / process CPU | PNG: thread / process "
+            "CPU | JPEG / PNG size | page asks |", "|---|---|---|---|---|---|---|")
+        for c in costs:
+            say(f"| {c['name']} | {c['what']} | {c['kind']} | {c['jpg'][0]:.2f} / "
+                f"{c['jpg'][1]:.2f} ms | {c['png'][0]:.2f} / {c['png'][1]:.2f} ms | "
+                f"{c['jpg_kib']:.0f} / {c['png_kib']:.0f} KiB | {c['page']} |")
+        page = {c["name"]: c[c["page"]][0] / 1e3 for c in costs
+                if c["name"] in {v.replace("/", ".") for v in FIG41_VIEWS}}
+        per_s = sum(page.values()) * 10
+        pngs = {c["name"]: c["png"][0] / 1e3 for c in costs if c["name"] in page}
+        rates = allocate(pngs, RENDER_SHARE, 10.0)
+        say("", f"The 4 viewports as the page asks for them, at 10 fps: "
+            f"{100 * per_s:.1f} % of a core (render budget {100 * RENDER_SHARE:g} %): "
+            f"{'no viewport slowed' if per_s <= RENDER_SHARE else 'slowed'}; were "
+            f"they all PNG the budget would give "
+            + ", ".join(f"{k} {v:.1f} fps" for k, v in rates.items()) + ".", "")
+
+        say("## 2. Figure 4.1 at 1028x768 (examples/ground_detection.conf)", "")
+        s.step(3)
+        r = compare(s, FIG41_VIEWS, rounds, pairs, 1 if q else 3)
+        say(*overhead_lines(r, rounds, "figure 4.1", us=False))
+        med = _q(r["ratios"])[0] - 1
+        say("", f"Target <= 5 %: median {_pct(med)} -> "
+            f"{'met' if med <= 0.05 else 'NOT met'} in this run.", "")
+
+
+def chain(tmp: str, q: bool, say) -> None:
+    """Part 3: the A/B blocks on the 10-module chain."""
+    say("## 3. Chain of 10 no-op modules (the first sends 1028x768 map, image, grey, "
+        "mask)", "")
+    chain_rounds = 20000 if q else 150000    # ~2 s blocks: several frames each
+    with _system(tmp, ["big(Big)"] + [f"n{i}(Noop)" for i in range(9)]) as s:
+        s.step(200)
+        r = compare(s, CHAIN_VIEWS, chain_rounds, 2 if q else 10, 1 if q else 2)
+    say(*overhead_lines(r, chain_rounds, "chain", us=True))
+    d = _q([(a["s"] - b["s"]) * 1e6 for a, b in zip(r["a"], r["b"])])[0]
+    say("", f"Target <= 20 us/round: median {d:+.2f} us -> "
+        f"{'met' if d <= 20 else 'NOT met'}.", "")
+
+
+def latencies(tmp: str, q: bool, say) -> None:
+    """Part 4: send() -> frame latencies."""
+    say("## 4. Viewport latency (1028x768 float32 map -> 440x330 frame, 20 values/s)",
+        "")
+    enc, client, n = latency(tmp, 2 if q else 5)
+    say(f"- send() -> encoded frame: median {enc:.1f} ms; send() -> HTTP client: median "
+        f"{client:.1f} ms ({n} frames)")
+    page_ms = browser_latency(tmp, 3 if q else 8)
+    if page_ms is None:
+        say("- send() -> shown in the page: no Chromium/playwright, not measured")
+    else:
+        say(f"- send() -> shown in headless Chromium (image loaded): median "
+            f"{page_ms[0]:.1f} ms ({page_ms[1]} frames)")
 
 
 NOTES = """Method. One process, one system, one GUI server for the A/B part: the blocks A (the

@@ -81,13 +81,16 @@ SERVER_NICE = 10
 _niced = threading.local()
 
 
-def lower_thread_priority(nice: int = SERVER_NICE) -> None:
-    """Make the calling thread (only it; Linux) ``nice`` steps less urgent, once per thread.
+def lower_thread_priority(nice: int | None = None) -> None:
+    """Make the calling thread (only it; Linux) ``nice`` steps less urgent (default
+    :data:`SERVER_NICE`, read at the call), once per thread.
 
     Elsewhere, and where the OS refuses, nothing happens."""
     if getattr(_niced, "done", False):
         return
     _niced.done = True
+    if nice is None:
+        nice = SERVER_NICE
     if not sys.platform.startswith("linux") or nice <= 0:
         return  # elsewhere PRIO_PROCESS with a thread id would not mean the thread
     try:
