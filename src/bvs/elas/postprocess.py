@@ -329,33 +329,25 @@ def _amean(d, near, far, border):
     flat = d.ravel()
     tmp = np.empty_like(d)
     tflat = tmp.ravel()
-    # each row written once (no separate initialisation pass)
     for v in nb.prange(h):
-        i0 = v * w
-        lo, hi = (-_LO, w - _HI) if border <= v < h - border else (w, w)
-        for u in range(min(lo, w)):
-            c = flat[i0 + u]
-            tflat[i0 + u] = 0.0 if c >= 0 else c
-        for u in range(lo, hi):
-            c = flat[i0 + u]
-            sw, s = _amean_taps(flat, i0 + u, 1, c, near, far)
-            tflat[i0 + u] = (s / sw if sw > 0 else c) if c >= 0 else c
-        for u in range(max(hi, lo), w):
-            c = flat[i0 + u]
-            tflat[i0 + u] = 0.0 if c >= 0 else c
-    out = np.empty_like(d)
+        for u in range(w):
+            tmp[v, u] = 0.0 if d[v, u] >= 0 else d[v, u]
+        if border <= v < h - border:
+            for u in range(-_LO, w - _HI):
+                i = v * w + u
+                c = flat[i]
+                sw, s = _amean_taps(flat, i, 1, c, near, far)
+                if c >= 0:
+                    tflat[i] = s / sw if sw > 0 else c
+    out = d.copy()
     oflat = out.ravel()
-    for v in nb.prange(h):
-        i0 = v * w
-        lo, hi = (border, w - border) if -_LO <= v < h - _HI else (w, w)
-        for u in range(min(lo, w)):
-            oflat[i0 + u] = flat[i0 + u]
-        for u in range(lo, hi):
-            c = tflat[i0 + u]
-            sw, s = _amean_taps(tflat, i0 + u, w, c, near, far)
-            oflat[i0 + u] = (s / sw if sw > 0 else c) if c >= 0 else flat[i0 + u]
-        for u in range(max(hi, lo), w):
-            oflat[i0 + u] = flat[i0 + u]
+    for v in nb.prange(-_LO, h - _HI):
+        for u in range(border, w - border):
+            i = v * w + u
+            c = tflat[i]
+            sw, s = _amean_taps(tflat, i, w, c, near, far)
+            if c >= 0:
+                oflat[i] = s / sw if sw > 0 else c
     return out
 
 
