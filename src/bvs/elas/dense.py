@@ -51,6 +51,10 @@ def _rasterize(verts, triangles, sh, height, width, out):
     oh, ow = out.shape
     sub = 1 << sh  # (shifts, not divisions, in the loops)
     out[:] = -1
+    # each column's first and last output row, then the rows written one at a time
+    # (contiguous masked stores: a column-wise loop becomes slow scatters)
+    cfirst = np.empty(ow, np.int64)
+    clast = np.empty(ow, np.int64)
     for t in range(triangles.shape[0]):
         u0 = verts[triangles[t, 0], 0]
         v0 = verts[triangles[t, 0], 1]
@@ -60,7 +64,13 @@ def _rasterize(verts, triangles, sh, height, width, out):
         v2 = verts[triangles[t, 2], 1]
         ua = max(0, int(math.ceil(min(u0, min(u1, u2)))))
         ub = min(width - 1, int(math.ceil(max(u0, max(u1, u2)))) - 1)
-        for ou in range((ua + sub - 1) >> sh, min(ow - 1, ub >> sh) + 1):
+        oua = (ua + sub - 1) >> sh
+        oub = min(ow - 1, ub >> sh)
+        if oua > oub:
+            continue
+        rfirst = oh
+        rlast = -1
+        for ou in range(oua, oub + 1):
             u = ou << sh
             lo = 1e30
             hi = -1e30
@@ -69,8 +79,23 @@ def _rasterize(verts, triangles, sh, height, width, out):
             lo, hi = _cross(u, u2, v2, u0, v0, lo, hi)
             va = max(0, int(math.floor(lo + 1e-9)))
             vb = min(height - 1, int(math.floor(hi + 1e-9)) - 1)
-            for ov in range((va + sub - 1) >> sh, min(oh - 1, vb >> sh) + 1):
-                out[ov, ou] = t
+            f = (va + sub - 1) >> sh
+            g = min(oh - 1, vb >> sh)
+            cfirst[ou] = f
+            clast[ou] = g
+            if f <= g:
+                rfirst = min(rfirst, f)
+                rlast = max(rlast, g)
+        n = oub - oua + 1
+        for ov in range(rfirst, rlast + 1):
+            _fill_row(out[ov, oua:oub + 1], cfirst[oua:oub + 1], clast[oua:oub + 1], n, ov, t)
+
+
+@nb.njit(nogil=True, cache=True, inline="always")
+def _fill_row(row, first, last, n, ov, t):
+    for c in range(n):
+        if first[c] <= ov and ov <= last[c]:
+            row[c] = t
 
 
 def rasterize(verts, triangles, width: int, height: int, out=None, sub: int = 1) -> np.ndarray:
