@@ -120,8 +120,8 @@ def match(left: np.ndarray, right: np.ndarray, params: Params | str | None = Non
 def _both(fn, a, b, concurrent):
     """``(fn(a), fn(b))``; with ``concurrent`` the second runs in a helper thread meanwhile.
 
-    For the serial stages (triangulation, rasterisation, speckle removal: kernels and
-    OpenCV calls that release the GIL), so that a second core shortens them too.
+    For the serial stages (triangulation, planes, grid vector, rasterisation: kernels
+    that release the GIL and are not parallel), so that a second core shortens them too.
     """
     if not concurrent:
         return fn(a), fn(b)
@@ -178,9 +178,13 @@ def _match(left, right, p, t):
         if p.add_corners:
             pts = support.add_corners(pts, w, h)
     sub = 2 if p.subsampling else 1
-    empty = np.full((h // sub, w // sub), -10.0, np.float32)
+
+    def invalid():  # made only when needed: filling a full-size map costs ~1 ms
+        return (np.full((h // sub, w // sub), -10.0, np.float32),
+                np.full((h // sub, w // sub), -10.0, np.float32))
+
     if len(pts) < 3:
-        return empty, empty.copy()
+        return invalid()
     bufs = [buffer(f"tri_map_{k}", (h, w), np.int32) for k in (0, 1)]
     sides = _both(lambda k: _side(pts, w, h, p, bool(k), bufs[k]), 0, 1, concurrent)
     if t.store is not None:
@@ -188,7 +192,7 @@ def _match(left, right, p, t):
             for k, v in st.items():
                 t.store[k] = t.store.get(k, 0.0) + v
     if sides[0][0] is None or sides[1][0] is None:
-        return empty, empty.copy()
+        return invalid()
     maps = []
     for right_side, ((abc, gvec, tri_map), _) in zip((False, True), sides, strict=True):
         with t("dense matching"):
@@ -204,13 +208,11 @@ def _match(left, right, p, t):
         d1, d2 = postprocess.left_right_check(d1, d2, p.lr_threshold, p.subsampling)
     both = not p.postprocess_only_left
     with t("speckle removal"):
+        # one map after the other: each is labelled in bands, one per thread (a parallel
+        # kernel, so not run from two threads at once: the workqueue layer would abort)
+        d1 = postprocess.remove_speckles(d1, p.speckle_sim_threshold, p.speckle_size)
         if both:
-            scratch = [postprocess.speckle_scratch(d1.shape, k) for k in (0, 1)]
-            d1, d2 = _both(lambda k: postprocess.remove_speckles(
-                (d1, d2)[k], p.speckle_sim_threshold, p.speckle_size, scratch[k]),
-                0, 1, concurrent)
-        else:
-            d1 = postprocess.remove_speckles(d1, p.speckle_sim_threshold, p.speckle_size)
+            d2 = postprocess.remove_speckles(d2, p.speckle_sim_threshold, p.speckle_size)
     out = []
     for i, d in enumerate((d1, d2)):
         if i == 1 and not both:
