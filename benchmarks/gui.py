@@ -442,6 +442,10 @@ def overhead_lines(r: dict, unit: float, label: str, us: bool) -> list[str]:
     u = "us" if us else "ms"
     f = (lambda s: f"{s * 1e6:.2f}") if us else (lambda s: f"{s * 1e3:.1f}")
 
+    gui_cpu = statistics.median((x["loop"] + x["workers"] + x["viewer"]) * x["s"]
+                                for x in r["a"])
+    pipe_cpu = statistics.median(x["cpu"] + x["other"] * x["s"] for x in r["b"])
+
     def share(blocks: list[dict], key: str) -> str:
         return f"{100 * statistics.median(x[key] for x in blocks):.1f} %"
 
@@ -471,6 +475,9 @@ def overhead_lines(r: dict, unit: float, label: str, us: bool) -> list[str]:
         f"| viewer process (the browser's part), A | {share(r['a'], 'viewer')} |",
         f"| rest of the process (numba's, OpenCV's threads), A / B | "
         f"{share(r['a'], 'other')} / {share(r['b'], 'other')} |",
+        f"| the GUI's CPU per round in A (loop + workers + viewer), median; against the "
+        f"pipeline's own CPU per round (round thread + rest) | {f(gui_cpu)} {u} "
+        f"({100 * gui_cpu / pipe_cpu:.1f} %) |",
         f"| frames per viewport per second, A, median | "
         f"{statistics.median(x['fps'] for x in r['a']):.1f} |",
         f"| render budget at the end ({100 * r['budget']['share']:g} % of a core): used, "
@@ -617,8 +624,16 @@ ratios are what is reported (the "plain" blocks, without any server, are the old
 comparing separate runs). The rounds run in this thread (``BVS.step``), so "round-thread
 CPU" is every module's own CPU (numba's ELAS workers are in "rest"). Thread CPU from
 ``pthread_getcpuclockid``; the viewer's from its own ``process_time``. The server's
-threads run at niceness 10 and rendering keeps to the render budget (docs/gui.md)."""
+threads run at niceness 10 (``--nice``) and rendering keeps to the render budget
+(docs/gui.md).
 
+Reading it. The wall-time ratio is the target's figure, and only a quiet machine settles
+it: where other jobs share the 2 cores, whole blocks swing by tens of percent either way
+(see the B spread and the per-pair list), and the IQR shows it. Figures that do not
+depend on the load: the round thread's CPU per round (A against B: the GUI adds no work
+to the rounds), and the GUI's own CPU per round (its server threads and the viewer
+process): on a machine whose cores the pipeline alone saturated, the rounds would slow
+by about that share; with a core to spare it fits beside them."""
 
 if __name__ == "__main__":
     main()
