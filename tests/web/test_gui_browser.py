@@ -145,6 +145,24 @@ def test_chain_graph_statistics_and_controls(browser, chain):
         page.close()
 
 
+def test_a_viewport_keeps_to_and_shows_the_rate_the_render_budget_gives_it(browser, chain):
+    from bvs.web.gui_budget import MIN_FPS
+
+    s, srv, _ = chain
+    srv.gui.budget.share = 1e-9             # any frame costs more: the slowest rate
+    s.step(3)
+    page, errors = _open(browser, srv)
+    try:
+        page.click('.port.out[data-key="k.out"]')
+        vp = page.locator('.viewport[data-key="k.out"]')
+        _until(lambda: vp.get_attribute("data-fps") is not None, what="a first frame")
+        assert float(vp.get_attribute("data-fps")) == MIN_FPS
+        assert f"{MIN_FPS:.1f} fps (render budget)" in vp.locator(".info").inner_text()
+        assert not errors
+    finally:
+        page.close()
+
+
 def test_requests_without_token_from_a_foreign_host_or_origin_are_refused(browser, chain):
     s, srv, _ = chain
     page, _ = _open(browser, srv)
