@@ -15,6 +15,10 @@ process, side by side:
 - "+mem": the same configs with the capture replaced by the sample's frames decoded
   once and sent from memory, a camera without PNG decoding (optimistic: a real camera
   still converts its frames, about 1-2 ms);
+- "pipelined+rig": the threaded example with the sample's calibration made that of a
+  real rig (lens distortion, rectifying rotations), so that CalibrationCV remaps every
+  pixel: the sample's own calibration is the identity, which CalibrationCV passes on
+  without remapping (a real camera's is not);
 - "pipelined@stereo": the threaded example with rectification back in ELAS' pool (the
   earlier layout, image and disparity in step) against the shipped one, rectification
   beside the capture in the main pool (GroundDetector matches the overlay image, a round
@@ -70,7 +74,7 @@ def _args(argv=None) -> argparse.Namespace:
                     help="rounds between two ELAS-alone samples")
     ap.add_argument("--only", default="",
                     help="comma-separated variants: single, single+io, pipelined-io, "
-                         "pipelined, single+mem, pipelined+mem, pipelined@stereo, "
+                         "pipelined, pipelined+rig, single+mem, pipelined+mem, pipelined@stereo, "
                          "pipelined@stereo+mem")
     return ap.parse_args(argv)
 
@@ -284,6 +288,8 @@ def main(argv=None) -> int:
                     if mem:
                         conf, extra = memory_config(conf, Path(tmp), data, min(n_frames, 12))
                         sets = [x for x in sets if not x.startswith("video.")] + extra
+                    if name.endswith("+rig"):
+                        sets.append(f"calib.directory={rig_calibration(data, Path(tmp))}")
                     if a.elas_threads >= 0:
                         sets.append(f"elas.threads={a.elas_threads}")
                     r = run_variant(conf, sets, a.rounds, a.warmup, elas, pairs, a.chunk)
@@ -309,11 +315,34 @@ VARIANTS = [  # name, config, read-ahead and writer threads, frames from memory,
     ("single+io", SINGLE, True, False, None),
     ("pipelined-io", THREADED, False, False, None),
     ("pipelined", THREADED, True, False, None),
+    ("pipelined+rig", THREADED, True, False, None),
     ("pipelined@stereo", THREADED, True, False, CALIB_AT_STEREO),
     ("single+mem", SINGLE, True, True, None),
     ("pipelined+mem", THREADED, True, True, None),
     ("pipelined@stereo+mem", THREADED, True, True, CALIB_AT_STEREO),
 ]
+
+
+def rig_calibration(data: Path, tmp: Path) -> Path:
+    """A folder with ``calib.yml``: the sample's calibration with a real rig's lens
+    distortion and rectifying rotations (about 1 degree), whose maps move every pixel."""
+    import cv2
+    import numpy as np
+
+    from bvs.calib import is_identity_map, load_calibration, rectify_maps, save_calibration
+
+    folder = tmp / "rig"
+    folder.mkdir(exist_ok=True)
+    c = load_calibration(data / "calib.yml")
+    dist = np.array([[-0.08, 0.02, 0.0005, -0.0003, 0.0]])
+    c.dist_coeffs_1, c.dist_coeffs_2 = dist.copy(), dist * 0.9
+    c.R1 = cv2.Rodrigues(np.array([0.01, -0.015, 0.005]))[0]
+    c.R2 = cv2.Rodrigues(np.array([0.01, -0.012, -0.004]))[0]
+    save_calibration(folder / "calib.yml", c)
+    maps = rectify_maps(load_calibration(folder / "calib.yml"))
+    if is_identity_map(*maps[:2]) or is_identity_map(*maps[2:]):
+        raise SystemExit("pipelined+rig: the rig's maps came out as the identity")
+    return folder
 
 
 def layout_config(conf: Path, tmp: Path, name: str, old: str, new: str) -> Path:
