@@ -110,6 +110,8 @@ def rasterize(verts, triangles, width: int, height: int, out=None, sub: int = 1)
     oh, ow = height // sub, width // sub
     if out is None or out.size < oh * ow:
         out = np.empty((oh, ow), np.int32)
+    elif not out.flags.c_contiguous:
+        raise ValueError("rasterize: out must be a C-contiguous buffer")
     else:
         out = out.reshape(-1)[:oh * ow].reshape(oh, ow)
     if sub not in (1, 2):
