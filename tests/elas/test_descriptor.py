@@ -31,7 +31,7 @@ def _reference(img):
     return desc, tex
 
 
-# widths exercise the 64- and 16-pixel blocks, the overlapping last block and the scalar
+# widths exercise the 32- and 16-pixel blocks, the overlapping last block and the scalar
 # columns of images narrower than 22 px
 @pytest.mark.parametrize("shape", [(16, 16), (16, 21), (17, 22), (20, 37), (19, 70), (21, 91),
                                    (24, 134), (18, 200)])

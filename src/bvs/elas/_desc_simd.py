@@ -1,11 +1,11 @@
-"""Descriptor bytes and texture of 16 or 64 neighbouring pixels at once, for numba kernels.
+"""Descriptor bytes and texture of 16 or 32 neighbouring pixels at once, for numba kernels.
 
 ``desc_block16(du, dv, off, w, desc, tex)`` fills the descriptors of the 16 pixels at flat
 pixel offsets ``off .. off+15`` of the (H, W) Sobel maps ``du`` / ``dv`` (row width ``w``):
 ``desc.flat[16*(off+p) : 16*(off+p)+16]`` gets the 16 samples of
 ``descriptor.DU_OFFSETS`` / ``DV_OFFSETS`` around pixel ``off + p``, and
-``tex.flat[off+p]`` (int32) their texture, the sum of ``|byte - 128|``. ``desc_block64``
-does 64 pixels. Each sample offset is one unaligned 16 (64) byte load of a Sobel row; a
+``tex.flat[off+p]`` (int32) their texture, the sum of ``|byte - 128|``. ``desc_block32``
+does 32 pixels. Each sample offset is one unaligned 16 (32) byte load of a Sobel row; a
 16 x 16 byte transpose by four rounds of byte / word / dword / qword interleaves (the
 ``punpck`` instructions, per 128-bit lane) turns the 16 sample vectors into the 16
 pixels' descriptors. Portable LLVM vector IR: no target-specific intrinsic. Offsets are
@@ -119,9 +119,9 @@ def desc_block16(typingctx, du, dv, off, w, desc, tex):
 
 
 @intrinsic
-def desc_block64(typingctx, du, dv, off, w, desc, tex):
-    """Descriptors and texture of the 64 pixels at flat offsets ``off .. off+63``."""
-    return types.void(du, dv, types.int64, types.int64, desc, tex), _codegen(4)
+def desc_block32(typingctx, du, dv, off, w, desc, tex):
+    """Descriptors and texture of the 32 pixels at flat offsets ``off .. off+31``."""
+    return types.void(du, dv, types.int64, types.int64, desc, tex), _codegen(2)
 
 
 def _sobel_codegen(n):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ._desc_simd import desc_block16, desc_block64, sobel_block32
+from ._desc_simd import desc_block16, desc_block32, sobel_block32
 from ._workspace import buffer
 
 #: Sample offsets (du, dv) of the 12 horizontal-gradient bytes, then the 4 vertical ones.
@@ -68,7 +68,7 @@ _NDU = len(DU_OFFSETS)
 def _assemble(du, dv, desc, tex):
     """Descriptors and texture from the Sobel maps, row by row.
 
-    Inside the border the bytes are gathered 64 or 16 pixels at a time
+    Inside the border the bytes are gathered 32 or 16 pixels at a time
     (:mod:`._desc_simd`: 16 shifted row loads, one byte transpose); the texture is the
     sum of ``|byte - 128|`` over the 16 bytes (the centre twice). Within ``BORDER`` px of
     the border the descriptor is 0 and the texture 2048 (= 16 * 128).
@@ -91,9 +91,9 @@ def _assemble(du, dv, desc, tex):
                 desc[v, w - 1 - u, k] = 0
         row = v * w
         u = b
-        while u + 64 <= end:
-            desc_block64(du, dv, row + u, w, desc, tex)
-            u += 64
+        while u + 32 <= end:
+            desc_block32(du, dv, row + u, w, desc, tex)
+            u += 32
         while u + 16 <= end:
             desc_block16(du, dv, row + u, w, desc, tex)
             u += 16

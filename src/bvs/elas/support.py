@@ -44,87 +44,23 @@ _H = 0x4000400040004000  # bit 14 of each 16-bit field of a sad64x4 result
 _ONES = 0x0001000100010001
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
-def _scan_up(src, ia, dst, row, u, sign, lo, hi, threshold, reject, wmin, min1, min2, best):
-    """Fold the costs of disparities ``lo..hi``, ascending, into (min1, min2, best).
-
-    ``min1``, ``min2`` are the two least costs seen (with repeats) and ``best`` the
-    smallest disparity of cost ``min1``. Every disparity scanned before lies below
-    ``lo``, so a tie keeps the earlier (smaller) best. The costs come
-    four at a time (``sad64x4``); a group none of whose costs is below ``min2`` changes
-    nothing and is skipped. Returns (min1, min2, best, rejected): with ``reject``, a
-    cost ``c`` with ``threshold * c <= wmin`` rejects the match (see :func:`_search`).
-    """
-    lim = np.int64(min(min2, 16384)) * _ONES
-    d = lo
-    while d + 3 <= hi:
-        packed = sad64x4(src, ia, dst, row + (u + sign * d) * 64, sign * 64)
-        # a field c sets bit 14 of (c | 2^14) - m exactly when c >= m (c, m <= 2^14)
-        if ((packed | _H) - lim) & _H != _H:
-            for q in range(4):
-                c = (packed >> (16 * q)) & 0xFFFF
-                min2 = min(min2, max(min1, c))
-                if c < min1:
-                    best = d + q
-                min1 = min(min1, c)
-                if reject and threshold * c <= wmin:
-                    return min1, min2, best, True
-            lim = np.int64(min(min2, 16384)) * _ONES
-        d += 4
-    for dd in range(d, hi + 1):
-        c = sad64(src, ia, dst, row + (u + sign * dd) * 64)
-        min2 = min(min2, max(min1, c))
-        if c < min1:
-            best = dd
-        min1 = min(min1, c)
-        if reject and threshold * c <= wmin:
-            return min1, min2, best, True
-    return min1, min2, best, False
-
-
-@nb.njit(nogil=True, cache=True, inline="always")
-def _scan_down(src, ia, dst, row, u, sign, lo, hi, threshold, reject, wmin, min1, min2, best):
-    """:func:`_scan_up` for a range below every disparity scanned before, descending:
-    a tie moves ``best`` down. A group is skipped when all its costs exceed ``min1``
-    and none is below ``min2``."""
-    lim = np.int64(min(max(min1 + 1, min2), 16384)) * _ONES
-    d = hi
-    while d - 3 >= lo:
-        packed = sad64x4(src, ia, dst, row + (u + sign * d) * 64, -sign * 64)
-        if ((packed | _H) - lim) & _H != _H:
-            for q in range(4):
-                c = (packed >> (16 * q)) & 0xFFFF
-                min2 = min(min2, max(min1, c))
-                if c <= min1:
-                    best = d - q
-                min1 = min(min1, c)
-                if reject and threshold * c <= wmin:
-                    return min1, min2, best, True
-            lim = np.int64(min(max(min1 + 1, min2), 16384)) * _ONES
-        d -= 4
-    for dd in range(d, lo - 1, -1):
-        c = sad64(src, ia, dst, row + (u + sign * dd) * 64)
-        min2 = min(min2, max(min1, c))
-        if c <= min1:
-            best = dd
-        min1 = min(min1, c)
-        if reject and threshold * c <= wmin:
-            return min1, min2, best, True
-    return min1, min2, best, False
-
-
 @nb.njit(nogil=True, cache=True)
 def _search(src, dst, base, w, u, sign, dmin, dmax, threshold, wlo, whi, reject):
     """:func:`_unique_match`, scanning the window ``[wlo, whi]`` first.
+
+    The scan keeps ``min1``, ``min2`` (the two least costs seen, with repeats) and
+    ``best`` (the smallest disparity of cost ``min1``), so its order does not matter:
+    the window first, then the disparities below it downwards (a tie moves ``best``
+    down), then those above it upwards (a tie keeps it). The costs come four at a time
+    (``sad64x4``); a group that cannot change the three (no cost below ``min2``, and,
+    downwards, none equal to ``min1``) is skipped at once. The window brings ``min2``
+    down early, so that few groups need more.
 
     With ``reject``, the match is rejected as soon as a disparity outside the window
     costs ``c`` with ``threshold * c <= wmin``, the least cost inside it: then either
     the best lies outside the window, or it lies inside (``min1 = wmin``) and
     ``threshold * min2 <= threshold * c <= min1`` fails the uniqueness test. So this is
-    for callers that reject a best disparity outside the window anyway. Without it, the
-    window only brings ``min2`` down early, so that fewer groups change anything. The
-    range below the window is scanned downwards, the one above upwards, so that of
-    equal costs the smallest disparity is the best, as in one ascending scan.
+    for callers that reject a best disparity outside the window anyway.
     """
     ia = base + u * 64
     # the disparities whose target u + sign*d lies in [BORDER, w-1-BORDER], ascending
@@ -135,22 +71,70 @@ def _search(src, dst, base, w, u, sign, dmin, dmax, threshold, wlo, whi, reject)
     if d1 - d0 + 1 < 10:
         return -1
     lo, hi = max(wlo, d0), min(whi, d1)
-    huge = np.int64(_HUGE)
     if lo > hi:  # no window: one ascending scan
-        min1, min2, best, _ = _scan_up(src, ia, dst, base, u, sign, d0, d1, threshold,
-                                       False, huge, huge, huge, -1)
-    else:
-        min1, min2, best, _ = _scan_up(src, ia, dst, base, u, sign, lo, hi, threshold,
-                                       False, huge, huge, huge, -1)
-        wmin = min1
-        min1, min2, best, out = _scan_down(src, ia, dst, base, u, sign, d0, lo - 1,
-                                           threshold, reject, wmin, min1, min2, best)
-        if out:
-            return -1
-        min1, min2, best, out = _scan_up(src, ia, dst, base, u, sign, hi + 1, d1,
-                                         threshold, reject, wmin, min1, min2, best)
-        if out:
-            return -1
+        lo, hi = d0, d1
+    min1 = np.int64(_HUGE)
+    min2 = np.int64(_HUGE)
+    best = -1
+    wmin = min1
+    for part in range(3):
+        if part == 0:  # the window (or everything)
+            a, b, down, rej = lo, hi, False, False
+        elif part == 1:  # below it, downwards
+            a, b, down, rej = d0, lo - 1, True, reject
+            wmin = min1
+        else:  # above it
+            a, b, down, rej = hi + 1, d1, False, reject
+        n = max(0, b - a + 1)
+        if not down:
+            d = a
+            lim = np.int64(min(min2, 16384)) * _ONES
+            for _ in range(n // 4):
+                packed = sad64x4(src, ia, dst, base + (u + sign * d) * 64, sign * 64)
+                # field c sets bit 14 of (c | 2^14) - m exactly when c >= m (c, m <= 2^14)
+                if ((packed | _H) - lim) & _H != _H:
+                    for q in range(4):
+                        c = (packed >> (16 * q)) & 0xFFFF
+                        if c < min1:
+                            best = d + q
+                        min2 = min(min2, max(min1, c))
+                        min1 = min(min1, c)
+                        if rej and threshold * c <= wmin:
+                            return -1
+                    lim = np.int64(min(min2, 16384)) * _ONES
+                d += 4
+            for dd in range(d, d + n % 4):  # the last 0-3 disparities one by one
+                c = sad64(src, ia, dst, base + (u + sign * dd) * 64)
+                if c < min1:
+                    best = dd
+                min2 = min(min2, max(min1, c))
+                min1 = min(min1, c)
+                if rej and threshold * c <= wmin:
+                    return -1
+        else:  # a tie with min1 takes the smaller disparity; skip only above min1 too
+            d = b
+            lim = np.int64(min(max(min1 + 1, min2), 16384)) * _ONES
+            for _ in range(n // 4):
+                packed = sad64x4(src, ia, dst, base + (u + sign * d) * 64, -sign * 64)
+                if ((packed | _H) - lim) & _H != _H:
+                    for q in range(4):
+                        c = (packed >> (16 * q)) & 0xFFFF
+                        if c <= min1:
+                            best = d - q
+                        min2 = min(min2, max(min1, c))
+                        min1 = min(min1, c)
+                        if rej and threshold * c <= wmin:
+                            return -1
+                    lim = np.int64(min(max(min1 + 1, min2), 16384)) * _ONES
+                d -= 4
+            for dd in range(d, d - n % 4, -1):
+                c = sad64(src, ia, dst, base + (u + sign * dd) * 64)
+                if c <= min1:
+                    best = dd
+                min2 = min(min2, max(min1, c))
+                min1 = min(min1, c)
+                if rej and threshold * c <= wmin:
+                    return -1
     if min1 < threshold * min2:
         return best
     return -1
@@ -209,11 +193,9 @@ def _candidates(desc_l, desc_r, tex_l, tex_r, step, nu, nv, dmin, dmax, threshol
                     _row64(desc_l, v, l64, c)
                     _row64(desc_r, v, r64, c)
                     built = True
-                if guess >= 0:
-                    d = _search(l64, r64, base, w, u, -1, dmin, dmax, threshold, guess - 3,
-                                guess + 4, False)
-                else:
-                    d = _unique_match(l64, r64, base, w, u, -1, dmin, dmax, threshold)
+                # (without a guess, an empty window: one ascending scan)
+                lo, hi = (guess - 3, guess + 4) if guess >= 0 else (1, 0)
+                d = _search(l64, r64, base, w, u, -1, dmin, dmax, threshold, lo, hi, False)
                 if d < 0:
                     continue
                 guess = d
