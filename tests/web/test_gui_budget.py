@@ -110,3 +110,42 @@ def test_report_names_kinds_by_output():
         b.charge(("m", "out", "png"), 0.02)
     r = b.report(lambda k: f"{k[0]}.{k[1]}")
     assert r["fps"] == {"m.out": 10.0}              # the faster of its two kinds
+
+
+def test_the_http_overhead_counts_in_every_frame():
+    clock = Clock()
+    b = RenderBudget(share=0.03, fps=10.0, clock=clock)
+    b.asked("k")
+    for _ in range(9):
+        b.charge("k", 0.001)
+    assert b.fps("k") == 10.0                       # 1 % of a core
+    b.set_overhead(0.004, loop_share=0.02)          # + 4 ms a frame in the event loop
+    assert b.fps("k") == pytest.approx(0.03 / 0.005)
+    r = b.report()
+    assert r["http_ms"] == 4.0 and r["loop_share"] == 0.02 and r["limited"]
+
+
+def test_the_gui_measures_its_event_loop_per_view_request(tmp_path):
+    import bvs
+    from bvs.web.gui import GuiApp
+    from tests.support.framework import write_conf
+
+    with bvs.BVS(config=write_conf(tmp_path, "modules = c(Counter)\n"), log=False) as s:
+        app = GuiApp(s)
+        clock = Clock()
+        app.budget.clock = clock
+        try:
+            app._account_request()                  # the first one marks the start
+            for _ in range(3):
+                clock.t += 1.1
+                app._account_request()
+            assert app._loop_mark[0] == 1000.0      # fewer than 5 requests: wait longer
+            for _ in range(3):
+                clock.t += 1.1
+                sum(range(20000))                   # some CPU in this ("the loop's") thread
+                app._account_request()
+            assert app._loop_mark[0] == pytest.approx(clock.t - 1.1)   # the 5th: measured
+            assert app.budget.overhead > 0
+            assert app.budget.loop_share > 0
+        finally:
+            app.close()

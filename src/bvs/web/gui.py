@@ -70,8 +70,8 @@ STATS_RATE = 5.0
 IDLE_VIEW_S = 10.0
 #: Renders/encodings at once (more viewports wait for one of these, never the rounds).
 RENDER_THREADS = 2
-#: Share of one core the viewports' rendering may use; above it, frame rates go down
-#: (:mod:`bvs.web.gui_budget`).
+#: Share of one core the viewports' frames (rendering and serving) may use; above it,
+#: frame rates go down (:mod:`bvs.web.gui_budget`).
 RENDER_SHARE = SHARE
 MAX_WAIT_S = 10.0
 MAX_COMMAND = 10_000
@@ -164,7 +164,7 @@ class GuiApp:
         Called (in a server thread) after the ``quit`` command; default: quit the
         system in a thread of its own.
     render_share : float
-        Share of one core the viewports' rendering may use (:data:`RENDER_SHARE`);
+        Share of one core the viewports' frames may use (:data:`RENDER_SHARE`);
         beyond it their frame rates go down (see :mod:`bvs.web.gui_budget`).
     """
 
@@ -177,6 +177,10 @@ class GuiApp:
         self.shell = shell if shell is not None else Shell(system)
         self.fps = float(fps)
         self.budget = RenderBudget(render_share, self.fps)
+        #: (time, event-loop CPU seconds, view requests) when the loop's CPU per request
+        #: was last measured (see _account_request)
+        self._loop_mark: tuple[float, float, int] | None = None
+        self._view_requests = 0
         self.max_width, self.max_height = max_width, max_height
         self.on_quit = on_quit if on_quit is not None else self._quit_system
         self.closing = False
@@ -295,6 +299,26 @@ class GuiApp:
             return 0.0
         return cached[1] + self.budget.period((v.tap.module_id, v.tap.output, fmt, mode, w, h))
 
+    def _account_request(self) -> None:
+        """In the event loop, per view request: every second or so, the loop's CPU time
+        per view request becomes the budget's per-frame overhead (all of the loop's work
+        is put down to the viewports: a bound, not an estimate)."""
+        self._view_requests += 1
+        now, cpu = self.budget.clock(), time.thread_time()
+        mark = self._loop_mark
+        if mark is None:
+            self._loop_mark = (now, cpu, self._view_requests)
+            return
+        t0, c0, n0 = mark
+        n = self._view_requests - n0
+        if now - t0 < 1.0 or (n < 5 and now - t0 < 10.0):
+            return
+        per_frame = (cpu - c0) / max(1, n)
+        old = self.budget.overhead
+        self.budget.set_overhead(per_frame if old == 0 else 0.5 * (old + per_frame),
+                                 (cpu - c0) / (now - t0))
+        self._loop_mark = (now, cpu, self._view_requests)
+
     def _frame_niced(self, v: _View, fmt: str, mode: str | None, w: int, h: int) -> \
             tuple[bytes, dict[str, str]] | None:
         lower_thread_priority()  # a server worker thread: the rounds come first
@@ -355,6 +379,7 @@ class GuiApp:
                 except BVSError as exc:
                     return json_error(404, str(exc))
             bkey = (mid, out, fmt, mode, w, h)
+            self._account_request()
             self.budget.asked(bkey, v.tap.seq)
             if after >= 0 and wait > 0:
                 clock = self.budget.clock

@@ -1,15 +1,17 @@
 """The viewports' render budget: a share of one core, and the frame rates that fit in it.
 
-Rendering a viewport's frame (scaling, colour-mapping, encoding) runs in the GUI server's
-threads, beside the system's rounds. So that a GUI with many viewports, large values or
-PNG frames never takes more than a bounded part of the machine, the server measures the
-CPU time of every frame it renders (``time.thread_time()`` in the rendering thread) and
-gives each viewport a frame rate such that, together, rendering stays within ``share``
-of one core (:data:`SHARE`, 3 %):
+Rendering a viewport's frame (scaling, colour-mapping, encoding) and serving it run in the
+GUI server's threads, beside the system's rounds. So that a GUI with many viewports,
+large values or PNG frames never takes more than a bounded part of the machine, the
+server measures the CPU time of every frame it renders (``time.thread_time()`` in the
+rendering thread) and of its event loop per request (:meth:`RenderBudget.set_overhead`),
+and gives each viewport a frame rate such that, together, its frames stay within
+``share`` of one core (:data:`SHARE`, 5 %):
 
 * every frame kind (output, format, mode, size) asked for in the last ``active_s``
   seconds takes part; its cost is the median CPU time of its last 9 renders (a cold
-  first render or a rare slow one does not throttle it), and it needs that cost times
+  first render or a rare slow one does not throttle it) plus the HTTP handling of one
+  frame, and it needs that cost times
   its rate: the full rate (:data:`bvs.web.gui.FPS`), or the rate its output gets new
   values at if that is lower (a kind renders only new values);
 * the share is filled from the cheapest need up (water-filling): a kind that needs less
@@ -20,7 +22,7 @@ of one core (:data:`SHARE`, 3 %):
 
 Pure bookkeeping (no web, no rendering); the clock is injectable for tests. Not counted:
 OpenCV's helper threads (the decimation of a large value is split across them; small
-next to the encoding), and the HTTP handling in the event loop.
+next to the encoding), the live stream's statistics, and the browser.
 
 Examples
 --------
@@ -38,8 +40,8 @@ import time
 from collections.abc import Callable, Hashable
 from typing import Any
 
-#: Share of one core the viewports' rendering may use.
-SHARE = 0.03
+#: Share of one core the viewports' frames (rendering and serving) may use.
+SHARE = 0.05
 #: The lowest frame rate the budget gives a viewport.
 MIN_FPS = 0.5
 
@@ -123,6 +125,10 @@ class RenderBudget:
         #: key -> recent (time, sequence number) of the output's value: its rate
         self._seqs: dict[Hashable, collections.deque[tuple[float, int]]] = {}
         self._spent: collections.deque[tuple[float, float]] = collections.deque()
+        #: CPU seconds the server spends on one frame besides rendering it (the HTTP
+        #: request in the event loop), added to every kind's cost: :meth:`set_overhead`
+        self.overhead = 0.0
+        self.loop_share = 0.0
         self._rates: dict[Hashable, float] | None = None
         self._rates_at = -1e18
         self._lock = threading.Lock()
@@ -158,6 +164,15 @@ class RenderBudget:
             self._trim(now)
             self._rates = None
 
+    def set_overhead(self, per_frame_s: float, loop_share: float | None = None) -> None:
+        """The CPU seconds one frame costs besides its rendering (measured by the caller:
+        its event loop's CPU per request), and the loop's share of a core (reported)."""
+        with self._lock:
+            self.overhead = max(0.0, float(per_frame_s))
+            if loop_share is not None:
+                self.loop_share = max(0.0, float(loop_share))
+            self._rates = None
+
     def _trim(self, now: float) -> None:
         while self._spent and now - self._spent[0][0] > self.window:
             self._spent.popleft()
@@ -168,7 +183,8 @@ class RenderBudget:
             del self._asked[k]
             self._costs.pop(k, None)
             self._seqs.pop(k, None)
-        return {k: self.cost(k) for k, t in self._asked.items() if now - t <= self.active_s}
+        return {k: self.cost(k) + self.overhead for k, t in self._asked.items()
+                if now - t <= self.active_s}
 
     def cost(self, key: Hashable) -> float:
         """CPU seconds a frame of ``key`` costs: the median of its last renders (0: none)."""
@@ -203,12 +219,15 @@ class RenderBudget:
             return sum(c for _, c in self._spent) / self.window
 
     def report(self, name: Callable[[Hashable], str] = str) -> dict[str, Any]:
-        """``{"share", "used", "fps": {name: fps}, "limited": bool}`` for ``/api/system``:
-        the budget, the share of a core used, and each active kind's frame rate (by
-        ``name(key)``; the largest where several kinds share a name)."""
+        """``{"share", "used", "http_ms", "loop_share", "fps": {name: fps}, "limited"}`` for
+        ``/api/system``: the budget, the share of a core rendering used, the HTTP CPU per
+        frame (ms) and the event loop's share of a core, and each active kind's frame
+        rate (by ``name(key)``; the largest where several kinds share a name)."""
         fps: dict[str, float] = {}
         for key, rate in self.rates().items():
             n = name(key)
             fps[n] = round(max(rate, fps.get(n, 0.0)), 2)
-        return {"share": self.share, "used": round(self.used(), 4), "fps": fps,
+        return {"share": self.share, "used": round(self.used(), 4),
+                "http_ms": round(self.overhead * 1e3, 3),
+                "loop_share": round(self.loop_share, 4), "fps": fps,
                 "limited": any(r < self.max_fps for r in fps.values())}
