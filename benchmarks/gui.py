@@ -3,7 +3,7 @@
 1. Render cost per frame and viewport kind: CPU time (``time.thread_time()``, and the
    process's, which adds OpenCV's helper threads) of rendering and encoding one 440x330
    frame of each figure 4.1 output, as the server does it (its reusable buffers), JPEG
-   and PNG; and the frame rates the render budget (bvs.web.gui_budget) gives them.
+   and PNG; and what that is of the render budget (bvs.web.gui_budget).
 2. The figure 4.1 pipeline (examples/ground_detection.conf) on a 1028x768 ``bvs sim``
    sample, ONE system and ONE GUI server for the whole run, alternating blocks of
    ``--rounds`` rounds (A B, B A, A B, ...; ``--pairs`` pairs):
@@ -480,8 +480,10 @@ def overhead_lines(r: dict, unit: float, label: str, us: bool) -> list[str]:
         f"({100 * gui_cpu / pipe_cpu:.1f} %) |",
         f"| frames per viewport per second, A, median | "
         f"{statistics.median(x['fps'] for x in r['a']):.1f} |",
-        f"| render budget at the end ({100 * r['budget']['share']:g} % of a core): used, "
-        f"fps | {100 * r['budget']['used']:.1f} %, "
+        f"| render budget at the end ({100 * r['budget']['share']:g} % of a core): "
+        f"rendering used, HTTP per frame, event loop; fps given | "
+        f"{100 * r['budget']['used']:.1f} %, {r['budget']['http_ms']:.2f} ms, "
+        f"{100 * r['budget']['loop_share']:.1f} %; "
         + ", ".join(f"{k} {v:g}" for k, v in sorted(r["budget"]["fps"].items())) + " |",
         f"| plain: no GUI server at all ({len(plain)} blocks before and after), median "
         f"(range) | {f(statistics.median(plain))} ({f(min(plain))}-{f(max(plain))}) "
@@ -571,10 +573,9 @@ def fig41(args: argparse.Namespace, conf: Path, sample: Path, tmp: str, rounds: 
         per_s = sum(page.values()) * 10
         pngs = {c["name"]: c["png"][0] / 1e3 for c in costs if c["name"] in page}
         rates = allocate(pngs, RENDER_SHARE, 10.0)
-        say("", f"The 4 viewports as the page asks for them, at 10 fps: "
-            f"{100 * per_s:.1f} % of a core (render budget {100 * RENDER_SHARE:g} %): "
-            f"{'no viewport slowed' if per_s <= RENDER_SHARE else 'slowed'}; were "
-            f"they all PNG the budget would give "
+        say("", f"Rendering the 4 viewports as the page asks for them, at 10 fps: "
+            f"{100 * per_s:.1f} % of a core (budget {100 * RENDER_SHARE:g} %, which also "
+            f"pays the HTTP handling); were they all PNG, rendering alone would get "
             + ", ".join(f"{k} {v:.1f} fps" for k, v in rates.items()) + ".", "")
 
         say("## 2. Figure 4.1 at 1028x768 (examples/ground_detection.conf)", "")
