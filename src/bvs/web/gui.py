@@ -11,13 +11,15 @@ never on the round thread. See ``docs/gui.md`` for the HTTP API.
 Endpoints (all but the page need ``Authorization: Bearer TOKEN``):
 
 * ``GET /api/system``: :meth:`~bvs.BVS.system_description` (``"round"``, ``"modules"``,
-  ``"connections"``, ``"pools"``, ``"statistics"`` ...) plus ``"gui": {"fps", ...}``.
+  ``"connections"``, ``"pools"``, ``"statistics"`` ...) plus ``"gui": {"fps", "views",
+  "budget"}``.
 * ``GET /api/view/MODULE/OUTPUT.png`` (or ``.jpg``): the output's latest committed value,
   rendered; 404 JSON for an unknown module or output, 204 while it has no value. Query:
   ``after=SEQ&wait=S`` waits up to S seconds (at most 10) for a value newer than SEQ;
   ``w``, ``h`` the largest size; ``mode`` one of image, colormap, mask, text. Headers
   ``X-BVS-Round``, ``X-BVS-Seq``, ``X-BVS-Stamp``, ``X-BVS-Kind``, ``X-BVS-Text``
-  (percent-encoded), ``X-BVS-Range`` (colormap ``lo,hi``), ``X-BVS-Shape``.
+  (percent-encoded), ``X-BVS-Range`` (colormap ``lo,hi``), ``X-BVS-Shape``, ``X-BVS-Fps``
+  (the rate the render budget, :mod:`bvs.web.gui_budget`, gives this kind of frame).
 * ``POST /api/command`` ``{"command": "step 3"}``: any shell command line; answers
   ``{"command", "message", "round", "state"}``.
 * ``GET /api/events``: Server-Sent Events: ``stats`` (5 a second; ``?interval=S``),
