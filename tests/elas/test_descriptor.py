@@ -57,3 +57,11 @@ def test_texture_is_2048_at_the_border():
     b = D.BORDER
     assert (tex[:b] == 2048).all() and (tex[-b:] == 2048).all()
     assert (tex[:, :b] == 2048).all() and (tex[:, -b:] == 2048).all()
+
+
+def test_out_arrays_must_fit():
+    img = np.zeros((20, 30), np.uint8)
+    bad = np.zeros((20, 60, 16), np.uint8)[:, ::2]          # a strided view
+    with pytest.raises(ValueError, match="C-contiguous"):
+        D.descriptor_and_texture(img, (bad, np.zeros((20, 30), np.int32)))
+

@@ -166,3 +166,21 @@ def test_remove_redundant_matches_the_plain_rule(window):
     grid[grid < 0] = -1
     got = support._remove_redundant(grid, window, 1)
     np.testing.assert_array_equal(got, _ref_redundant(grid, window))
+
+
+def test_support_search_takes_strided_descriptors():
+    from bvs import elas
+    from bvs.elas import descriptor as D
+
+    rng = np.random.default_rng(5)
+    right = rng.integers(0, 256, (40, 90), dtype=np.uint8)
+    left = np.roll(right, 6, axis=1)
+    (dl, tl), (dr, tr) = D.descriptor_and_texture(left), D.descriptor_and_texture(right)
+    p = elas.Params.robotics()
+    grid = support.candidate_grid(dl, dr, tl, tr, p)
+    wide = [np.zeros((40, 90, 32), np.uint8) for _ in range(2)]
+    for w_, d in zip(wide, (dl, dr), strict=True):
+        w_[:, :, ::2] = d
+    strided = support.candidate_grid(wide[0][:, :, ::2], wide[1][:, :, ::2], tl, tr, p)
+    np.testing.assert_array_equal(strided, grid)
+    assert (grid[1:, 1:] == 6).sum() > 10

@@ -123,6 +123,12 @@ def descriptor_and_texture(img: np.ndarray, out=None) -> tuple[np.ndarray, np.nd
         desc, tex = np.empty((h, w, 16), np.uint8), np.empty((h, w), np.int32)
     else:
         desc, tex = out
+        # the kernels write by flat offsets
+        if (desc.shape != (h, w, 16) or desc.dtype != np.uint8 or tex.shape != (h, w)
+                or tex.dtype != np.int32 or not desc.flags.c_contiguous
+                or not tex.flags.c_contiguous):
+            raise ValueError("descriptor_and_texture: out must be C-contiguous "
+                             f"(H, W, 16) uint8 and (H, W) int32 arrays for {img.shape}")
     du, dv = buffer("sobel_du", (h, w), np.uint8), buffer("sobel_dv", (h, w), np.uint8)
     _sobel8(img, du, dv)
     _assemble(du, dv, desc, tex)

@@ -233,6 +233,8 @@ def candidate_grid(desc_l, desc_r, tex_l, tex_r, params) -> np.ndarray:
     step = params.candidate_stepsize
     h, w = tex_l.shape
     nu, nv = w // step, h // step
+    # the row copies read the descriptors by flat offsets
+    desc_l, desc_r = np.ascontiguousarray(desc_l), np.ascontiguousarray(desc_r)
     # scratch rows: a few per thread, so that every row's 64-byte descriptors stay in cache
     nchunk = max(1, min(nv, 4 * nb.get_num_threads()))
     l64 = buffer("support_l64", (nchunk, w, 64), np.uint8)
