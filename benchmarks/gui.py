@@ -338,6 +338,7 @@ def _system(tmp: str, specs: list[str], extra: str = "") -> bvs.BVS:
 def render_costs(values: dict[str, np.ndarray], n: int) -> list[dict]:
     """Median CPU ms of one 440x330 frame per value and format, as the server renders it."""
     rows = []
+    time.sleep(1.0)   # numba's (TBB's) workers spin a while after the rounds: let them sleep
     for name, value in values.items():
         kind = gui_render.render(value, W, H).kind
         row = {"name": name, "what": gui_render.describe(value), "kind": kind}
