@@ -140,7 +140,6 @@ def _search(src, dst, base, w, u, sign, dmin, dmax, threshold, wlo, whi, reject)
     return -1
 
 
-@nb.njit(nogil=True, cache=True)
 def _unique_match(src, dst, base, w, u, sign, dmin, dmax, threshold):
     """Best disparity of row-descriptor ``u`` of ``src`` against ``dst[u + sign*d]``, or -1.
 
@@ -148,7 +147,8 @@ def _unique_match(src, dst, base, w, u, sign, dmin, dmax, threshold):
     are the pixels with a computed descriptor, ``BORDER <= u + sign*d <= w - 1 - BORDER``
     (reference behaviour; see :func:`candidate_grid`), and at least 10 of them are needed.
     Unique means best < threshold * second-best (second-best over all other disparities;
-    of equal costs the smallest disparity counts as the best).
+    of equal costs the smallest disparity counts as the best). The kernels call
+    :func:`_search` (this is it without a window).
     """
     return _search(src, dst, base, w, u, sign, dmin, dmax, threshold, 1, 0, False)
 
