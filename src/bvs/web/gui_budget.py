@@ -11,18 +11,19 @@ and gives each viewport a frame rate such that, together, its frames stay within
 * every frame kind (output, format, mode, size) asked for in the last ``active_s``
   seconds takes part; its cost is the median CPU time of its last 9 renders (a cold
   first render or a rare slow one does not throttle it) plus the HTTP handling of one
-  frame, and it needs that cost times
-  its rate: the full rate (:data:`bvs.web.gui.FPS`), or the rate its output gets new
-  values at if that is lower (a kind renders only new values);
+  frame, and it needs that cost times its rate: the full rate (:data:`bvs.web.gui.FPS`),
+  or the rate its output gets new values at if that is lower (a kind renders only new
+  values);
 * the share is filled from the cheapest need up (water-filling): a kind that needs less
   than an equal part keeps the full rate and leaves the rest to the others; the costly
   ones share what is left equally, i.e. run slower;
 * a rate never drops below ``min_fps`` (a viewport always moves); only there can
   rendering exceed the share (e.g. a hundred costly viewports at once).
 
-Pure bookkeeping (no web, no rendering); the clock is injectable for tests. Not counted:
-OpenCV's helper threads (the decimation of a large value is split across them; small
-next to the encoding), the live stream's statistics, and the browser.
+Pure bookkeeping (no web, no rendering); the clock is injectable for tests. The GUI puts
+all of its event loop's CPU (the live stream's included) down to the view requests. Not
+counted: OpenCV's helper threads (the decimation of a large value is split across them;
+small next to the encoding), and the browser.
 
 Examples
 --------
