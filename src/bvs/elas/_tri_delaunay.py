@@ -32,12 +32,12 @@ import numpy as np
 MAX_SPAN = 1 << 14
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
+@nb.njit(nogil=True, cache=True)
 def _orient(x, y, a, b, c):
     return (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
+@nb.njit(nogil=True, cache=True)
 def _incircle(x, y, a, b, c, d):
     # > 0 when d lies strictly inside the circumcircle of the ccw triangle (a, b, c)
     adx = x[a] - x[d]
@@ -51,12 +51,12 @@ def _incircle(x, y, a, b, c, d):
             + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady))
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
+@nb.njit(nogil=True, cache=True)
 def _nxt(e):
     return e - e % 3 + (e % 3 + 1) % 3
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
+@nb.njit(nogil=True, cache=True)
 def _prv(e):
     return e - e % 3 + (e % 3 + 2) % 3
 
@@ -105,7 +105,7 @@ def _legalize(x, y, V, H, htri, stack, top):
         top += 2
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
+@nb.njit(nogil=True, cache=True)
 def _better(x, y, a, b, c, d):
     """Whether diagonal (c, d) is preferred to (a, b) in a co-circular quadrilateral:
     the one running up-right in the image (du * dv < 0), then the smaller |du|, |dv|.
@@ -128,7 +128,7 @@ def _better(x, y, a, b, c, d):
     return abs(vc) < abs(va)
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
+@nb.njit(nogil=True, cache=True)
 def _hash_key(px, py, cx, cy, size):
     # a monotone pseudo-angle of (p - c) in [0, 1), bucketed
     dx = px - cx

@@ -54,7 +54,7 @@ def left_right_check(d1: np.ndarray, d2: np.ndarray, threshold: float,
     return (_lr(d1, d2, float(threshold), scale, -1.0), _lr(d2, d1, float(threshold), scale, 1.0))
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
+@nb.njit(nogil=True, cache=True)
 def _root(parent, r):
     # path halving
     while parent[r] != r:
@@ -76,7 +76,9 @@ def _speckle_band(d, out, v0, v1, sim, parent, start, length, first, last):
     nr = base
     for v in range(v0, v1):
         row = d[v]
-        out[v] = row
+        orow = out[v]
+        for u in range(w):
+            orow[u] = row[u]
         u = 0
         while u < w:
             x = row[u]
@@ -103,14 +105,16 @@ def _speckle_band(d, out, v0, v1, sim, parent, start, length, first, last):
         if v > v0:
             _join_rows(d[v], d[v - 1], cur, prev, sim, parent)
         if v == v0:
-            first[:] = cur
+            for u in range(w):
+                first[u] = cur[u]
         if v == v1 - 1:
-            last[:] = cur
+            for u in range(w):
+                last[u] = cur[u]
         cur, prev = prev, cur
     return nr - base
 
 
-@nb.njit(nogil=True, cache=True, inline="always")
+@nb.njit(nogil=True, cache=True)
 def _join_rows(row, up, cur, prev, sim, parent):
     la = -1
     lb = -1
@@ -133,11 +137,38 @@ def _join_rows(row, up, cur, prev, sim, parent):
                     parent[ra] = rb
 
 
+@nb.njit(nogil=True, cache=True)
+def _speckle_finish(d, out, bounds, counts, firsts, lasts, sim, size, parent, start, length,
+                    total):
+    """Join the bands' runs across the seams, sum the segment sizes at the roots and
+    clear the runs of the small segments."""
+    w = d.shape[1]
+    nbands = counts.shape[0]
+    for b in range(1, nbands):
+        v = bounds[b]
+        _join_rows(d[v], d[v - 1], firsts[b], lasts[b - 1], sim, parent)
+    for b in range(nbands):
+        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
+            total[r] = 0
+    for b in range(nbands):
+        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
+            rr = _root(parent, r)
+            parent[r] = rr
+            total[rr] += length[r]
+    flat = out.ravel()
+    for b in range(nbands):
+        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
+            if total[parent[r]] < size:
+                s0 = start[r]
+                for k in range(s0, s0 + length[r]):
+                    flat[k] = INVALID
+
+
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _speckles(d, sim, size, parent, start, length, total, nbands):
     """Connected segments by runs: each row's runs of similar valid neighbours are
     joined to the runs above them with union-find, in ``nbands`` bands of rows at once
-    and then across the seams; the runs of small segments are cleared."""
+    and then across the seams (:func:`_speckle_finish`)."""
     h, w = d.shape
     out = np.empty_like(d)
     nbands = max(1, min(nbands, h))
@@ -150,25 +181,8 @@ def _speckles(d, sim, size, parent, start, length, total, nbands):
     for b in nb.prange(nbands):
         counts[b] = _speckle_band(d, out, bounds[b], bounds[b + 1], sim, parent, start,
                                   length, firsts[b], lasts[b])
-    for b in range(1, nbands):
-        v = bounds[b]
-        _join_rows(d[v], d[v - 1], firsts[b], lasts[b - 1], sim, parent)
-    # segment sizes at the roots, then clear the small segments' runs
-    for b in range(nbands):
-        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
-            total[r] = 0
-    for b in range(nbands):
-        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
-            rr = _root(parent, r)
-            parent[r] = rr
-            total[rr] += length[r]
-    flat = out.ravel()
-    for b in nb.prange(nbands):
-        for r in range(bounds[b] * w, bounds[b] * w + counts[b]):
-            if total[parent[r]] < size:
-                s0 = start[r]
-                for k in range(s0, s0 + length[r]):
-                    flat[k] = INVALID
+    _speckle_finish(d, out, bounds, counts, firsts, lasts, sim, size, parent, start, length,
+                    total)
     return out
 
 
@@ -229,51 +243,52 @@ def _fill_line(line, n, width, extrapolate):
             line[j] = line[last]
 
 
+@nb.njit(nogil=True, cache=True)
+def _fill_columns(out, u0, n, width, extrapolate):
+    """_fill_line on columns ``u0 .. u0+n-1``: the rows are swept in order, keeping each
+    column's last valid row, so that the map is read row by row (no transposition)."""
+    h = out.shape[0]
+    last = np.full(n, -1, np.int64)
+    for v in range(h):
+        row = out[v]
+        for k in range(n):
+            x = row[u0 + k]
+            if x >= 0:
+                lv = last[k]
+                if lv >= 0 and 0 < v - lv - 1 <= width:
+                    a = out[lv, u0 + k]
+                    f = (a + x) / 2 if abs(a - x) < 3 else min(a, x)
+                    for j in range(lv + 1, v):
+                        out[j, u0 + k] = f
+                last[k] = v
+    if extrapolate:
+        for k in range(n):
+            lv = last[k]
+            if lv < 0:
+                continue
+            fv = 0  # as _fill_line's: the first that is not negative
+            while out[fv, u0 + k] < 0:
+                fv += 1
+            x = out[fv, u0 + k]
+            for j in range(max(0, fv - width), fv):
+                out[j, u0 + k] = x
+            x = out[lv, u0 + k]
+            for j in range(lv + 1, min(h, lv + 1 + width)):
+                out[j, u0 + k] = x
+
+
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _gaps(d, width, extrapolate):
     h, w = d.shape
     out = np.empty_like(d)
     for v in nb.prange(h):
-        out[v] = d[v]
-        _fill_line(out[v], w, width, extrapolate)
-    # columns: the rows are swept in order, keeping each column's last valid row, so that
-    # the map is read row by row (no transposition); the same fills as _fill_line's
-    nblk = (w + 63) // 64
-    for b in nb.prange(nblk):
-        u0 = b * 64
-        n = min(w, u0 + 64) - u0
-        last = np.full(n, -1, np.int64)
-        first = np.full(n, -1, np.int64)
-        for v in range(h):
-            row = out[v]
-            for k in range(n):
-                x = row[u0 + k]
-                if x >= 0:
-                    lv = last[k]
-                    if lv >= 0 and 0 < v - lv - 1 <= width:
-                        a = out[lv, u0 + k]
-                        f = (a + x) / 2 if abs(a - x) < 3 else min(a, x)
-                        for j in range(lv + 1, v):
-                            out[j, u0 + k] = f
-                    last[k] = v
-        if extrapolate:
-            for k in range(n):  # as _fill_line's: the first that is not negative
-                if last[k] >= 0:
-                    fv = 0
-                    while out[fv, u0 + k] < 0:
-                        fv += 1
-                    first[k] = fv
-            for k in range(n):
-                lv = last[k]
-                if lv < 0:
-                    continue
-                fv = first[k]
-                x = out[fv, u0 + k]
-                for j in range(max(0, fv - width), fv):
-                    out[j, u0 + k] = x
-                x = out[lv, u0 + k]
-                for j in range(lv + 1, min(h, lv + 1 + width)):
-                    out[j, u0 + k] = x
+        row = out[v]
+        src = d[v]
+        for u in range(w):
+            row[u] = src[u]
+        _fill_line(row, w, width, extrapolate)
+    for b in nb.prange((w + 63) // 64):
+        _fill_columns(out, b * 64, min(w, b * 64 + 64) - b * 64, width, extrapolate)
     return out
 
 
@@ -419,11 +434,6 @@ _INF = np.float32(np.inf)
 
 
 @nb.njit(nogil=True, cache=True, inline="always")
-def _cx(a, b):
-    return (a if a < b else b), (b if a < b else a)
-
-
-@nb.njit(nogil=True, cache=True, inline="always")
 def _median7(src, i, step):
     """Median of the valid ones of 7 taps: invalid ones become +inf, a 16-comparator
     sorting network (branch-free, so the pixel loop vectorises) puts the m valid values
@@ -445,22 +455,22 @@ def _median7(src, i, step):
     x4 = x4 if x4 >= 0 else _INF
     x5 = x5 if x5 >= 0 else _INF
     x6 = x6 if x6 >= 0 else _INF
-    x0, x6 = _cx(x0, x6)
-    x2, x3 = _cx(x2, x3)
-    x4, x5 = _cx(x4, x5)
-    x0, x2 = _cx(x0, x2)
-    x1, x4 = _cx(x1, x4)
-    x3, x6 = _cx(x3, x6)
-    x0, x1 = _cx(x0, x1)
-    x2, x5 = _cx(x2, x5)
-    x3, x4 = _cx(x3, x4)
-    x1, x2 = _cx(x1, x2)
-    x4, x6 = _cx(x4, x6)
-    x2, x3 = _cx(x2, x3)
-    x4, x5 = _cx(x4, x5)
-    x1, x2 = _cx(x1, x2)
-    x3, x4 = _cx(x3, x4)
-    x5, x6 = _cx(x5, x6)
+    x0, x6 = min(x0, x6), max(x0, x6)
+    x2, x3 = min(x2, x3), max(x2, x3)
+    x4, x5 = min(x4, x5), max(x4, x5)
+    x0, x2 = min(x0, x2), max(x0, x2)
+    x1, x4 = min(x1, x4), max(x1, x4)
+    x3, x6 = min(x3, x6), max(x3, x6)
+    x0, x1 = min(x0, x1), max(x0, x1)
+    x2, x5 = min(x2, x5), max(x2, x5)
+    x3, x4 = min(x3, x4), max(x3, x4)
+    x1, x2 = min(x1, x2), max(x1, x2)
+    x4, x6 = min(x4, x6), max(x4, x6)
+    x2, x3 = min(x2, x3), max(x2, x3)
+    x4, x5 = min(x4, x5), max(x4, x5)
+    x1, x2 = min(x1, x2), max(x1, x2)
+    x3, x4 = min(x3, x4), max(x3, x4)
+    x5, x6 = min(x5, x6), max(x5, x6)
     k = m // 2
     out = x0
     out = x1 if k == 1 else out
