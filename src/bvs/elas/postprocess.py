@@ -19,7 +19,7 @@ FILTER_BORDER = 3
 
 
 @nb.njit(nogil=True, cache=True, parallel=True)
-def _lr(d1, d2, threshold, scale, sign):
+def _lr(d1, d2, threshold, inv_scale, sign):
     h, w = d1.shape
     out = d1.copy()
     for v in nb.prange(h):
@@ -27,7 +27,8 @@ def _lr(d1, d2, threshold, scale, sign):
             d = d1[v, u]
             if d < 0:
                 continue
-            u2 = int(np.floor(u + sign * d / scale + 0.5))
+            # d * 0.5 is d / 2 exactly, without a division per pixel
+            u2 = int(np.floor(u + sign * (d * inv_scale) + 0.5))
             if u2 < 0 or u2 >= w:
                 out[v, u] = INVALID
                 continue
@@ -50,8 +51,8 @@ def left_right_check(d1: np.ndarray, d2: np.ndarray, threshold: float,
     >>> left_right_check(a, b, 2)[0].tolist()
     [[-10.0, -10.0, 2.0, -10.0, 2.0, 2.0]]
     """
-    scale = 2.0 if subsampling else 1.0
-    return (_lr(d1, d2, float(threshold), scale, -1.0), _lr(d2, d1, float(threshold), scale, 1.0))
+    inv = 0.5 if subsampling else 1.0
+    return (_lr(d1, d2, float(threshold), inv, -1.0), _lr(d2, d1, float(threshold), inv, 1.0))
 
 
 @nb.njit(nogil=True, cache=True)
