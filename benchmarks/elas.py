@@ -107,8 +107,10 @@ def busy_core():
 
 
 def interleaved(left, right, rounds, matcher, stages=None):
-    """Median ms of ours (1 thread), ours (2 threads) and SGBM, round by round."""
-    res = {"1": [], "2": [], "sgbm": [], "cpu1": [], "cpusgbm": []}
+    """Median ms of ours (1 thread), ours (2 threads) and SGBM, round by round, and the
+    medians of the per-round ratios ``r1``, ``r2`` (wall) and ``rc`` (CPU, 1 thread)."""
+    res = {"1": [], "2": [], "sgbm": [], "cpu1": [], "cpusgbm": [], "r1": [], "r2": [],
+           "rc": []}
     per = []
     elas.match(left, right, threads=1)
     elas.match(left, right, threads=2)
@@ -123,6 +125,11 @@ def interleaved(left, right, rounds, matcher, stages=None):
         wall, cpu = cpu_ms(lambda: matcher.compute(left, right))
         res["sgbm"].append(wall)
         res["cpusgbm"].append(cpu)
+        # ratios within a round: a slow spell of the shared machine (tens of ms, any
+        # stage, either matcher) then cancels instead of shifting one median
+        res["r1"].append(res["1"][-1] / wall)
+        res["r2"].append(res["2"][-1] / wall)
+        res["rc"].append(res["cpu1"][-1] / cpu)
     med = {k: float(np.median(v)) for k, v in res.items()}
     if stages is not None:
         stages.update({k: float(np.median([p.get(k, 0.0) for p in per])) for k in STAGES})
@@ -142,9 +149,9 @@ def speed_table(lines, pairs, rounds):
         m = interleaved(left, right, rounds, matcher, st)
         if st is not None:
             stages[name] = st
-        r1.append(m["1"] / m["sgbm"])
-        r2.append(m["2"] / m["sgbm"])
-        rc.append(m["cpu1"] / m["cpusgbm"])
+        r1.append(m["r1"])
+        r2.append(m["r2"])
+        rc.append(m["rc"])
         lines.append(f"| {name} | {left.shape[1]}x{left.shape[0]} | {m['1']:.0f} | "
                      f"{m['2']:.0f} | {m['sgbm']:.0f} | {r1[-1]:.2f} | {rc[-1]:.2f} | "
                      f"{r2[-1]:.2f} | {LIBELAS_RATIO[name]:.2f} |")
@@ -180,7 +187,7 @@ def busy_table(lines, rounds):
         with busy_core():
             m = interleaved(left, right, rounds, matcher)
         lines.append(f"| {name} | {m['1']:.0f} | {m['2']:.0f} | {m['sgbm']:.0f} | "
-                     f"{m['1'] / m['sgbm']:.2f} | {m['2'] / m['sgbm']:.2f} | "
+                     f"{m['r1']:.2f} | {m['r2']:.2f} | "
                      f"{m['2'] / m['1']:.2f} |")
         print(lines[-1], flush=True)
     return lines
@@ -339,7 +346,7 @@ def main() -> int:
     if not DATA.exists():
         print(f"no reference data at {DATA}", file=sys.stderr)
         return 2
-    rounds = 2 if args.quick else 5
+    rounds = 2 if args.quick else 9
     load1 = os.getloadavg()[0]
     elas.match(*load("urban2"))  # starts numba's threads: the layer is known from here on
     cmd = "`.venv/bin/python benchmarks/elas.py --write" + (" --quick" if args.quick else "") + "`"
@@ -350,7 +357,8 @@ def main() -> int:
              f"{numba.config.NUMBA_NUM_THREADS} threads), OpenCV {cv2.__version__}. "
              f"Date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
              f"Command: {cmd}.", "",
-             f"Speed, ROBOTICS, median of {rounds} interleaved rounds per pair:", ""]
+             f"Speed, ROBOTICS, median of {rounds} interleaved rounds per pair (the ratios: "
+             "medians of the per-round ratios, ours and SGBM in the same round):", ""]
     speed_table(lines, SET1 if args.quick else SET1 + SIM, rounds)
     busy_table(lines, rounds)
     layer_table(lines, rounds)

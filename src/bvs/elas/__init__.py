@@ -10,7 +10,7 @@ The stages live in one module each: :mod:`.descriptor`, :mod:`.support`,
 :mod:`.triangulation`, :mod:`.grid`, :mod:`.dense`, :mod:`.postprocess`.
 Hot loops are compiled with ``numba.njit(nogil=True, cache=True)``, so calls from
 several threads run in parallel and the compiled code is cached on disk. The first call
-in a process with an empty cache compiles for about 9 s (2-core machine);
+in a process with an empty cache compiles for about 25 s (2-core machine);
 :func:`compile_pending` tells beforehand, so the tools can say so. With the cache
 filled, import takes 0.25 s and the first call 0.15 s. See ``docs/elas.md`` for the
 speed, the parity with libelas and where the oracle corrected ``reference/elas.md``.

@@ -1,6 +1,6 @@
 """Whether the compiled ELAS kernels are ready: numba's on-disk cache (``cache=True``).
 
-The first call in a fresh install compiles every kernel (about 10 s on 2 cores); the
+The first call in a fresh install compiles every kernel (about 25 s on 2 cores); the
 tools print one line then (:data:`COMPILE_MESSAGE`) instead of a silent wait.
 """
 
@@ -12,7 +12,7 @@ import numba
 
 __all__ = ["COMPILE_MESSAGE", "compile_pending", "kernels"]
 
-COMPILE_MESSAGE = "compiling ELAS kernels, once (about 10 s)..."
+COMPILE_MESSAGE = "compiling ELAS kernels, once (about 25 s on 2 cores)..."
 
 _STAGES = ("descriptor", "support", "triangulation", "grid", "dense", "postprocess")
 
