@@ -504,3 +504,27 @@ def test_interactive_gui_with_piped_commands(tmp_path):
     assert lines[0].startswith("BVS GUI: http://127.0.0.1:") and lines[1] == "round 2 (2 run)"
     assert lines[2] == lines[0]                            # `gui`: the same server's line
     assert lines[3] == "bye"
+
+
+def test_bvs_run_gui_cpu_sets_the_render_budget(tmp_path, capsys, monkeypatch):
+    import bvs.web.gui as gui_mod
+
+    shares = []
+    real = gui_mod.start_gui_for_shell
+
+    def spy(shell, **kwargs):
+        srv = real(shell, **kwargs)
+        shares.append(srv.gui.budget.share)
+        return srv
+
+    monkeypatch.setattr(gui_mod, "start_gui_for_shell", spy)
+    conf = write_conf(tmp_path, CHAIN)
+    assert main(["run", str(conf), "--no-shell", "--gui-cpu", "20", "--rounds", "1"]) == 0
+    assert "BVS GUI: http://127.0.0.1:" in capsys.readouterr().out     # implies --gui
+    assert main(["run", str(conf), "--no-shell", "--gui", "--rounds", "1"]) == 0
+    assert shares == [pytest.approx(0.20), pytest.approx(gui_mod.RENDER_SHARE)]
+    for bad in ("0", "150", "lots"):
+        with pytest.raises(SystemExit) as exc:
+            main(["run", str(conf), "--gui-cpu", bad])
+        assert exc.value.code == 2
+        assert "--gui-cpu" in capsys.readouterr().err

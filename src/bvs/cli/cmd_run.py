@@ -60,7 +60,22 @@ def register(sub) -> None:
                         "controllable from the network (prints a warning); implies --gui")
     p.add_argument("--gui-open", action="store_true",
                    help="open the GUI in the default browser; implies --gui")
+    p.add_argument("--gui-cpu", type=_percent, default=None, metavar="PERCENT",
+                   help="share of one core the GUI's viewports may use for their frames "
+                        "(default 5; beyond it their frame rates go down, so the rounds "
+                        "keep their speed); implies --gui")
     p.set_defaults(func=run)
+
+
+def _percent(text: str) -> float:
+    """``--gui-cpu``: a percentage of one core, above 0 and at most 100."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a percentage, got {text!r}") from None
+    if not 0.0 < value <= 100.0:
+        raise argparse.ArgumentTypeError(f"must be above 0 and at most 100, got {text!r}")
+    return value
 
 
 def run(args) -> int:
@@ -104,7 +119,7 @@ def run(args) -> int:
 
 def _gui_requested(args) -> bool:
     return args is not None and bool(args.gui or args.gui_port is not None or args.gui_host
-                                     or args.gui_open)
+                                     or args.gui_open or args.gui_cpu is not None)
 
 
 def _interactive(system: BVS, abandon: list[bool], args=None) -> None:

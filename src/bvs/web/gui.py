@@ -551,7 +551,8 @@ class GuiServer(WebServer):
 
 def start_gui(system: BVS, *, shell: Shell | None = None, host: str = "127.0.0.1",
               port: int = 0, allow_remote: bool = False, open_browser: bool = False,
-              fps: float = FPS, on_quit: Any = None, token: str | None = None) -> GuiServer:
+              fps: float = FPS, on_quit: Any = None, token: str | None = None,
+              render_share: float = RENDER_SHARE) -> GuiServer:
     """Serve the live GUI of ``system`` in background threads.
 
     Parameters
@@ -569,6 +570,8 @@ def start_gui(system: BVS, *, shell: Shell | None = None, host: str = "127.0.0.1
         Largest frame rate of a viewport.
     on_quit : callable, optional
         What the GUI's ``quit`` does after the shell's (default: quit the system).
+    render_share : float
+        Share of one core the viewports' frames may use (:data:`RENDER_SHARE`).
 
     Returns
     -------
@@ -576,7 +579,8 @@ def start_gui(system: BVS, *, shell: Shell | None = None, host: str = "127.0.0.1
         ``.url`` (with the token), ``.headers()``, ``.shutdown()``; :func:`gui_line` is
         the line to print.
     """
-    server = GuiServer(GuiApp(system, shell, fps, on_quit), host=host, port=port,
+    server = GuiServer(GuiApp(system, shell, fps, on_quit, render_share=render_share),
+                       host=host, port=port,
                        allow_remote=allow_remote, token=token).start()
     if open_browser:
         try:
@@ -623,7 +627,8 @@ def stop_guis(system: BVS) -> None:
 def gui_requested(args: Any) -> bool:
     """Whether ``bvs run``'s flags ask for the GUI (any of the ``--gui*`` flags)."""
     return bool(getattr(args, "gui", False) or getattr(args, "gui_port", None) is not None
-                or getattr(args, "gui_host", None) or getattr(args, "gui_open", False))
+                or getattr(args, "gui_host", None) or getattr(args, "gui_open", False)
+                or getattr(args, "gui_cpu", None) is not None)
 
 
 def start_gui_from_args(shell: Shell, args: Any, out: Any = None) -> GuiServer | None:
@@ -649,8 +654,10 @@ def start_gui_from_args(shell: Shell, args: Any, out: Any = None) -> GuiServer |
         print(f"bvs run: warning: --gui-host {host}: the GUI is reachable from other "
               "machines; anyone who has the token URL can control this system",
               file=sys.stderr, flush=True)
+    cpu = getattr(args, "gui_cpu", None)
     srv = start_gui_for_shell(shell, host=host, port=args.gui_port or 0, allow_remote=remote,
-                              open_browser=args.gui_open)
+                              open_browser=args.gui_open,
+                              render_share=RENDER_SHARE if cpu is None else cpu / 100.0)
     print(gui_line(srv), file=out or sys.stdout, flush=True)
     return srv
 
