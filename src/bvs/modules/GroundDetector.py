@@ -26,48 +26,7 @@ from bvs import ground
 from bvs.ground import method as methods
 from bvs.parameters import attach
 
-#: Images kept for the stamp match: the image may lead its disparity by this many values.
-OVERLAY_IMAGES = 8
-
-
-class StampedImages:
-    """The last ``size`` images by capture stamp, for drawing each disparity on the image
-    of the same frame (an image that leads its disparity by a few rounds waits here).
-
-    Examples
-    --------
-    >>> b = StampedImages(size=2)
-    >>> b.add(10, "a"); b.add(20, "b"); b.add(30, "c")
-    >>> b.take(10) is None, b.take(20), b.take(25), sorted(b.images)
-    (True, 'b', None, [20, 30])
-    >>> b.take(30), sorted(b.images)
-    ('c', [30])
-    """
-
-    def __init__(self, size: int = OVERLAY_IMAGES) -> None:
-        self.size = size
-        self.images: dict[int, np.ndarray] = {}   # insertion (= arrival) order
-
-    def add(self, stamp: int, image: np.ndarray) -> None:
-        """Keep ``image`` under ``stamp``; the oldest goes beyond ``size``."""
-        self.images.pop(stamp, None)
-        self.images[stamp] = image
-        while len(self.images) > self.size:
-            del self.images[next(iter(self.images))]
-
-    def take(self, stamp: int | None) -> np.ndarray | None:
-        """The image of ``stamp`` (None when there is none); the images that arrived
-        before it are dropped, since their disparities are past."""
-        image = None if stamp is None else self.images.get(stamp)
-        if image is not None:
-            for old in list(self.images):
-                if old == stamp:
-                    break
-                del self.images[old]
-        return image
-
-    def clear(self) -> None:
-        self.images.clear()
+from ._stamped import StampedValues
 
 
 class GroundDetector(bvs.Module):
@@ -94,7 +53,7 @@ class GroundDetector(bvs.Module):
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.result: ground.GroundResult | None = None
-        self.images = StampedImages()
+        self.images = StampedValues()   # inImage values waiting for their disparity
         self.unmatched = 0      # disparities drawn without their image (inImage connected)
 
     @property
