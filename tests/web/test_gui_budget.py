@@ -149,3 +149,28 @@ def test_the_gui_measures_its_event_loop_per_view_request(tmp_path):
             assert app.budget.loop_share > 0
         finally:
             app.close()
+
+
+def test_the_live_stream_and_poller_cpu_is_not_put_down_to_the_frames(tmp_path):
+    """Fixed costs of the event loop (the stream, the poller) charged per frame would
+    throttle the viewports, raising the cost per frame, down to the floor."""
+    import bvs
+    from bvs.web.gui import GuiApp
+    from tests.support.framework import write_conf
+
+    with bvs.BVS(config=write_conf(tmp_path, "modules = c(Counter)\n"), log=False) as s:
+        app = GuiApp(s)
+        clock, cpu = Clock(), [0.0]
+        app.budget.clock = clock
+        app._cpu_clock = lambda: cpu[0]
+        try:
+            app._account_request()
+            for _ in range(10):                     # 10 frames in 2 s
+                clock.t += 0.2
+                cpu[0] += 0.001 + 0.02              # 1 ms a frame; 20 ms of stream work
+                app._fixed_cpu += 0.02
+                app._account_request()
+            assert app.budget.overhead == pytest.approx(0.001)
+            assert app.budget.loop_share == pytest.approx(0.021 / 0.2)  # all of it reported
+        finally:
+            app.close()

@@ -181,8 +181,12 @@ class GuiApp:
         self.budget = RenderBudget(render_share, self.fps)
         #: (time, event-loop CPU seconds, view requests) when the loop's CPU per request
         #: was last measured (see _account_request)
-        self._loop_mark: tuple[float, float, int] | None = None
+        self._loop_mark: tuple[float, float, int, float] | None = None
         self._view_requests = 0
+        #: the event loop's CPU seconds in work that does not grow with the frame rate
+        #: (the live stream, the wake-up poller): not put down to the frames
+        self._fixed_cpu = 0.0
+        self._cpu_clock = time.thread_time
         self.max_width, self.max_height = max_width, max_height
         self.on_quit = on_quit if on_quit is not None else self._quit_system
         self.closing = False
@@ -303,23 +307,26 @@ class GuiApp:
 
     def _account_request(self) -> None:
         """In the event loop, per view request: every second or so, the loop's CPU time
-        per view request becomes the budget's per-frame overhead (all of the loop's work
-        is put down to the viewports: a bound, not an estimate)."""
+        per view request becomes the budget's per-frame overhead. All of the loop's work
+        is put down to the viewports (a bound, not an estimate) except the live stream's
+        and the wake-up poller's, which cost the same at any frame rate: charged per
+        frame, they would lower the rates, which would raise the cost per frame, and so
+        on down to the budget's floor."""
         self._view_requests += 1
-        now, cpu = self.budget.clock(), time.thread_time()
+        now, cpu, fixed = self.budget.clock(), self._cpu_clock(), self._fixed_cpu
         mark = self._loop_mark
         if mark is None:
-            self._loop_mark = (now, cpu, self._view_requests)
+            self._loop_mark = (now, cpu, self._view_requests, fixed)
             return
-        t0, c0, n0 = mark
+        t0, c0, n0, f0 = mark
         n = self._view_requests - n0
         if now - t0 < 1.0 or (n < 5 and now - t0 < 10.0):
             return
-        per_frame = (cpu - c0) / max(1, n)
+        per_frame = max(0.0, (cpu - c0) - (fixed - f0)) / max(1, n)
         old = self.budget.overhead
         self.budget.set_overhead(per_frame if old == 0 else 0.5 * (old + per_frame),
                                  (cpu - c0) / (now - t0))
-        self._loop_mark = (now, cpu, self._view_requests)
+        self._loop_mark = (now, cpu, self._view_requests, fixed)
 
     def _frame_niced(self, v: _View, fmt: str, mode: str | None, w: int, h: int) -> \
             tuple[bytes, dict[str, str]] | None:
@@ -456,6 +463,7 @@ class GuiApp:
     async def _poll_views(self, tick: float = 0.01) -> None:
         """Wake the requests whose view got a newer value; ends when none waits."""
         while not self.closing:
+            cpu0 = self._cpu_clock()
             with self._views_lock:
                 views = [v for v in self.views.values() if v.waiters]
             if not views:
@@ -465,6 +473,7 @@ class GuiApp:
                 for after, fut in list(v.waiters):
                     if seq > after and not fut.done():
                         fut.set_result(None)
+            self._fixed_cpu += self._cpu_clock() - cpu0
             await asyncio.sleep(tick)
         for v in list(self.views.values()):
             for _, fut in list(v.waiters):
@@ -476,18 +485,25 @@ class GuiApp:
         yield "retry: 1000\n\n"
         shape = None
         while not self.closing:
+            cpu0 = self._cpu_clock()
+            events = []
             stats = statistics(self.system)
             now_shape = _graph_shape(self.system)
             if now_shape != shape:
                 shape = now_shape
-                yield _event("system", describe_system(self.system))
-            yield _event("stats", stats)
+                events.append(_event("system", describe_system(self.system)))
+            events.append(_event("stats", stats))
             lines = self.logs.after(log_after)
             if lines:
                 log_after = lines[-1]["seq"]
-                yield _event("log", lines)
-            if self.system.closed:
-                yield _event("quit", {"round": stats["round"]})
+                events.append(_event("log", lines))
+            closed = self.system.closed
+            if closed:
+                events.append(_event("quit", {"round": stats["round"]}))
+            self._fixed_cpu += self._cpu_clock() - cpu0
+            for e in events:
+                yield e
+            if closed:
                 return
             await asyncio.sleep(interval)
 

@@ -21,7 +21,8 @@ and gives each viewport a frame rate such that, together, its frames stay within
   rendering exceed the share (e.g. a hundred costly viewports at once).
 
 Pure bookkeeping (no web, no rendering); the clock is injectable for tests. The GUI puts
-all of its event loop's CPU (the live stream's included) down to the view requests. Not
+its event loop's CPU down to the view requests, all but the live stream's and the
+wake-up poller's, which do not grow with the frame rate. Not
 counted: OpenCV's helper threads (the decimation of a large value is split across them;
 small next to the encoding), and the browser.
 
