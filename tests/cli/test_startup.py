@@ -50,9 +50,10 @@ def test_building_and_parsing_import_no_heavy_package(argv):
 
 
 def test_the_check_sees_a_heavy_import():
-    # the check can fail: a parser that needs the stereo registry imports numba
-    assert "numba" in _imported_after("""
+    # the check can fail: a parser that needs the stereo registry imports OpenCV (its
+    # matchers' parameters), though not numba: the ELAS presets come without the kernels
+    assert _imported_after("""
         from bvs.cli.main import build_parser
         build_parser().parse_args(["stereo", "l.png", "r.png", "-o", "o.npz", "--preset",
                                    "thesis"])
-        """)
+        """) == ["cv2"]

@@ -1,4 +1,4 @@
-"""bvs.elas.match: the two images' serial stages run side by side when threads > 1."""
+"""bvs.elas.matching: the two images' serial stages run side by side when threads > 1."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 from bvs import elas
 
-M = importlib.import_module("bvs.elas.match")
+M = importlib.import_module("bvs.elas.matching")
 
 
 def test_both_runs_the_second_in_a_helper_thread():

@@ -95,3 +95,31 @@ def test_match_runs_with_the_requested_threads_and_restores_the_count(monkeypatc
 def test_threads_parameter_is_validated():
     with pytest.raises(ValueError, match="threads"):
         elas.Params(threads=-1)
+
+
+def _fresh(code: str) -> str:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_THREADING_LAYER"}
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, check=True, timeout=300).stdout.strip()
+
+
+def test_importing_the_package_or_the_registry_loads_no_numba():
+    # `bvs stereo --help` lists the presets: it must not wait for numba
+    out = _fresh("import sys, bvs.elas, bvs.stereo.registry as r; r.get('elas').presets; "
+                 "from bvs.elas import PARAMETERS, Params, COMPILE_MESSAGE; "
+                 "print('numba' in sys.modules)")
+    assert out == "False"
+
+
+def test_a_kernel_module_imported_alone_still_chooses_tbb():
+    _need_tbb()
+    code = ("import numpy as np, numba; from bvs.elas import postprocess; "
+            "d = np.random.default_rng(0).random((40, 60)).astype(np.float32); "
+            "postprocess.remove_speckles(d, 1.0, 5); print(numba.threading_layer())")
+    assert _fresh(code) == "tbb"
+
+
+def test_match_is_the_function_after_any_import_order():
+    out = _fresh("import bvs.elas.matching, bvs.elas.dense; from bvs import elas; "
+                 "from bvs.elas import match; print(callable(elas.match), match is elas.match)")
+    assert out == "True True"

@@ -14,14 +14,37 @@ in a process with an empty cache compiles for about 25 s (2-core machine);
 :func:`compile_pending` tells beforehand, so the tools can say so. With the cache
 filled, import takes 0.25 s and the first call 0.15 s. See ``docs/elas.md`` for the
 speed, the parity with libelas and where the oracle corrected ``reference/elas.md``.
+Importing the package loads only the parameters; :func:`match` and the kernels load numba
+on first use (the pipeline of stages is :mod:`.matching`).
 """
 
-from . import threads
-from .cache import COMPILE_MESSAGE, compile_pending
-from .match import match, resolve_params
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
 from .params import DEFAULT_PRESET, PARAM_NAMES, PARAMETERS, PRESET_DOCS, PRESETS, Params
 
-threads.choose_layer()  # TBB when installed, before any parallel kernel runs
+#: loaded on first use, since they import numba (``--help`` texts, configs and the
+#: parameter tools need only the parameters): name -> (submodule, attribute or None)
+_LAZY = {"match": ("matching", "match"), "resolve_params": ("matching", "resolve_params"),
+         "compile_pending": ("cache", "compile_pending"),
+         "COMPILE_MESSAGE": ("cache", "COMPILE_MESSAGE"), "threads": ("threads", None),
+         "cache": ("cache", None)}
 
 __all__ = ["COMPILE_MESSAGE", "DEFAULT_PRESET", "PARAMETERS", "PARAM_NAMES", "PRESETS",
            "PRESET_DOCS", "Params", "compile_pending", "match", "resolve_params", "threads"]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    module_name, attribute = _LAZY[name]
+    module = importlib.import_module(f"{__name__}.{module_name}")
+    value = module if attribute is None else getattr(module, attribute)
+    globals()[name] = value     # once per name
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -7,8 +7,10 @@ tools print one line then (:data:`COMPILE_MESSAGE`) instead of a silent wait.
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
-import numba
+if TYPE_CHECKING:
+    import numba
 
 __all__ = ["COMPILE_MESSAGE", "compile_pending", "kernels"]
 
@@ -20,6 +22,8 @@ _STAGES = ("descriptor", "support", "triangulation", "grid", "dense", "postproce
 def kernels() -> list[numba.core.dispatcher.Dispatcher]:
     """The numba dispatchers of the ELAS stages that numba caches on disk (helpers
     with ``inline="always"`` are compiled into their callers, not cached alone)."""
+    import numba  # here: importing this module (for COMPILE_MESSAGE) loads no numba
+
     found = []
     for stage in _STAGES:
         mod = importlib.import_module(f"{__package__}.{stage}")

@@ -23,6 +23,7 @@ import math
 import numba as nb
 import numpy as np
 
+from . import _layer  # noqa: F401 - numba's threading layer before any kernel runs
 from ._simd import sad16
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import _layer  # noqa: F401 - numba's threading layer before any kernel runs
 from ._desc_simd import desc_block16, desc_block32, sobel_block32
 from ._workspace import buffer
 

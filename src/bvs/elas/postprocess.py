@@ -9,6 +9,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import _layer  # noqa: F401 - numba's threading layer before any kernel runs
 from ._workspace import buffer
 
 INVALID = np.float32(-10.0)

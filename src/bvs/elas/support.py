@@ -11,6 +11,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import _layer  # noqa: F401 - numba's threading layer before any kernel runs
 from ._simd import copy16, sad64, sad64x4
 from ._workspace import buffer
 from .descriptor import BORDER
