@@ -122,6 +122,22 @@ def rasterize(verts, triangles, width: int, height: int, out=None, sub: int = 1)
     return out
 
 
+@nb.njit(nogil=True, cache=True, inline="always")
+def _grid_run(src, dst, ia, step, cand, cell, k, ncand, last, best, bd):
+    """Cost the cell's grid candidates ``cand[cell, k:]`` (ascending) up to disparity
+    ``last``; return the next index and the best cost and disparity so far."""
+    while k < ncand:
+        d = cand[cell, k]
+        if d > last:
+            break
+        c = sad16(src, ia, dst, ia + d * step)
+        if c < best:
+            best = c
+            bd = d
+        k += 1
+    return k, best, bd
+
+
 @nb.njit(nogil=True, cache=True, parallel=True)
 def _dense(src, dst, tex, tri, tsub, planes, cand, counts, gw, gh, grid_size, sign, dmin,
            dmax, radius, prior, match_texture, sub, border, max_slope, out):
@@ -174,28 +190,12 @@ def _dense(src, dst, tex, tri, tsub, planes, cand, counts, gw, gh, grid_size, si
                 # it: the ones inside it are tested once, with the prior, below
                 cell = gv * gw + gu
                 ncand = counts[cell]
-                k = 0
-                below = min(lo - 1, dtop)
-                while k < ncand:
-                    d = cand[cell, k]
-                    if d > below:
-                        break
-                    c = sad16(src, ia, dst, ia + d * step)
-                    if c < best:
-                        best = c
-                        bd = d
-                    k += 1
+                k, best, bd = _grid_run(src, dst, ia, step, cand, cell, 0, ncand,
+                                        min(lo - 1, dtop), best, bd)
                 while k < ncand and cand[cell, k] <= hi:
                     k += 1
-                while k < ncand:
-                    d = cand[cell, k]
-                    if d > dtop:
-                        break
-                    c = sad16(src, ia, dst, ia + d * step)
-                    if c < best:
-                        best = c
-                        bd = d
-                    k += 1
+                k, best, bd = _grid_run(src, dst, ia, step, cand, cell, k, ncand, dtop,
+                                        best, bd)
             pt = steep[t]
             for d in range(lo, min(hi, dtop) + 1):
                 c = sad16(src, ia, dst, ia + d * step) + ptab[pt, d - dp + radius]
